@@ -1,0 +1,1 @@
+"""Co-simulation: units (subsystems wrapped for communication-step exchange) and runners."""

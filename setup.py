@@ -1,0 +1,32 @@
+"""ament_python package setup for dct_mount_sim (also installs with plain pip)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "dct_mount_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={package_name: ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
+    ],
+    install_requires=["numpy", "scipy", "PyYAML", "numba", "matplotlib", "mcap"],
+    extras_require={"dask": ["dask[distributed]"]},
+    zip_safe=True,
+    maintainer="dct_mount_sim developers",
+    maintainer_email="dev@dct-mount-sim.invalid",
+    description="DCT vehicle with a 6-DOF powertrain mount: physics, ROS 2 node set, studies.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "dct-mount-sim = dct_mount_sim.cli:main",
+        ],
+    },
+)
