@@ -1,0 +1,30 @@
+"""MCAP recording in the rosbag2 layout: writer, reader, replay (see ``docs/recording.md``).
+
+Modules
+-------
+msgdefs     Complete ``ros2msg`` definitions and RIHS01 type hashes from the installed ``.msg`` files.
+qos         QoS profiles as rosbag2 stores them.
+bag_writer  :class:`BagWriter`: ``DIR/<NAME>_0.mcap`` + ``metadata.yaml`` like ``ros2 bag record -s mcap``.
+bag_reader  :class:`BagReader`: topics, counts, messages in log-time order; truncated files.
+replay      Republish a bag on its topics with ``/clock`` (like ``ros2 bag play --clock``).
+topics      :data:`DEFAULT_TOPICS`: what the recorder node records by default.
+
+Importing this package does not import rclpy (only deserialisation, replay and the node do).
+"""
+
+from .bag_reader import BagMessage, BagReader, TopicInfo, bag_info
+from .bag_writer import BagWriter
+from .errors import BagError, BagExistsError, TruncatedBagWarning
+from .topics import DEFAULT_TOPICS
+
+__all__ = [
+    "DEFAULT_TOPICS",
+    "BagError",
+    "BagExistsError",
+    "BagMessage",
+    "BagReader",
+    "BagWriter",
+    "TopicInfo",
+    "TruncatedBagWarning",
+    "bag_info",
+]

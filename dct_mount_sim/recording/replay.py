@@ -1,0 +1,296 @@
+"""Replay a bag on its original topics, like ``ros2 bag play --clock``.
+
+Messages are published in log-time order, serialised bytes unchanged (rclpy publishes raw
+``bytes``), paced by their log times divided by ``rate`` (``rate=0``: as fast as possible).
+With ``clock=True`` a ``/clock`` (rosgraph_msgs/Clock) publisher sends the playback time at
+``clock_rate_hz`` (40 Hz, ``ros2 bag play --clock``'s default) while waiting, and the log time of
+each message just before publishing it, so nodes with ``use_sim_time`` see the recorded time
+line. The recorded ``/clock`` topic is then not republished (the player's clock replaces it);
+with ``clock=False`` it is replayed like any other topic.
+
+Publisher QoS per topic follows ``ros2 bag play``: reliable if every recorded publisher offered
+reliable (else best effort), transient local if every one offered it (else volatile), keep last
+1000. The ``/clock`` publisher is reliable, keep last 10 (reaches best-effort and reliable
+subscribers).
+
+CLI wiring (by the project's CLI)::
+
+    parser = subparsers.add_parser("replay", help="replay a bag")
+    add_replay_arguments(parser)
+    ...
+    return run_replay(args)
+
+Standalone: ``python -m dct_mount_sim.recording.replay BAG [--rate X] [--loop] ...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+import time
+
+from . import msgdefs
+from .bag_reader import BagReader
+from .errors import BagError
+from .qos import replay_qos
+
+CLOCK_TOPIC = "/clock"
+DEFAULT_CLOCK_HZ = 40.0
+DEFAULT_NODE_NAME = "dct_mount_sim_player"
+
+
+def _time_msg(ns: int):
+    from builtin_interfaces.msg import Time
+
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nsec)
+
+
+def replay(bag, rate: float = 1.0, loop: bool = False, topics=None, start_s: float = 0.0,
+           clock: bool = True, node_name: str = DEFAULT_NODE_NAME, *, context=None,
+           clock_rate_hz: float = DEFAULT_CLOCK_HZ, wait_for_subscribers: int = 0,
+           wait_timeout_s: float = 10.0, stop_event: threading.Event | None = None,
+           qos_depth: int = 1000) -> int:
+    """Republish a bag's messages on their topics.
+
+    Parameters
+    ----------
+    bag : str, os.PathLike or BagReader
+        Bag folder or ``.mcap`` file (or an open reader).
+    rate : float
+        Playback speed factor (2.0 = twice as fast); 0 = as fast as possible. Must be >= 0.
+    loop : bool
+        Start again at the end, until ``stop_event`` is set.
+    topics : iterable of str, optional
+        Topics to replay (default all). Unknown topics raise :class:`BagError`.
+    start_s : float
+        Skip the first ``start_s`` seconds (of log time) of the bag. Must be >= 0.
+    clock : bool
+        Publish ``/clock`` (see module docstring).
+    node_name : str
+        Name of the player node.
+    context : rclpy.context.Context, optional
+        Context to use; default: the global one, initialised (and shut down at the end) here if
+        it is not initialised yet.
+    clock_rate_hz : float
+        ``/clock`` rate while waiting between messages [Hz] (> 0).
+    wait_for_subscribers : int
+        Before playing, wait until every message publisher (and the ``/clock`` publisher when
+        ``clock``) has at least this many matched subscriptions (or ``wait_timeout_s`` passed;
+        then play anyway, with a warning).
+    wait_timeout_s : float
+        Limit of that wait [s].
+    stop_event : threading.Event, optional
+        Set it to stop playback early (checked between messages and while waiting).
+    qos_depth : int
+        History depth of the message publishers.
+
+    Returns
+    -------
+    int
+        Number of messages published (``/clock`` ticks not counted).
+
+    Raises
+    ------
+    BagError
+        Unreadable bag or unknown topic.
+    ValueError
+        Bad ``rate``, ``start_s`` or ``clock_rate_hz``.
+    """
+    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate >= 0):
+        raise ValueError(f"rate {rate!r} must be a finite number >= 0")
+    if not (isinstance(start_s, (int, float)) and math.isfinite(start_s) and start_s >= 0):
+        raise ValueError(f"start {start_s!r} must be a finite number of seconds >= 0")
+    if clock and not (clock_rate_hz > 0 and math.isfinite(clock_rate_hz)):
+        raise ValueError(f"clock rate {clock_rate_hz!r} Hz must be > 0")
+    own_reader = not isinstance(bag, BagReader)
+    reader = BagReader(bag) if own_reader else bag
+    try:
+        selected = reader.select_topics(topics)
+        if clock and CLOCK_TOPIC in selected:
+            selected.remove(CLOCK_TOPIC)
+        classes = {t: reader.message_class(reader.topics[t].type_name) for t in selected
+                   if reader.topics[t].type_name}
+        return _play(reader, selected, classes, rate, loop, start_s, clock, node_name, context,
+                     clock_rate_hz, wait_for_subscribers, wait_timeout_s, stop_event, qos_depth)
+    finally:
+        if own_reader:
+            reader.close()
+
+
+def _play(reader, selected, classes, rate, loop, start_s, clock, node_name, context,
+          clock_rate_hz, wait_for_subscribers, wait_timeout_s, stop_event, qos_depth) -> int:
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    stop_event = stop_event or threading.Event()
+    ctx = context if context is not None else rclpy.get_default_context()
+    own_init = not ctx.ok()
+    if own_init:
+        rclpy.init(context=ctx)
+    node = None
+    published = 0
+    try:
+        node = rclpy.create_node(node_name, context=ctx)
+        log = node.get_logger()
+        pubs = {
+            t: node.create_publisher(classes[t], t, replay_qos(reader.topics[t].qos_profiles, qos_depth))
+            for t in selected if t in classes
+        }
+        clock_pub = None
+        if clock:
+            clock_pub = node.create_publisher(
+                Clock, CLOCK_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            )
+        waited = dict(pubs)
+        if clock_pub is not None:
+            waited[CLOCK_TOPIC] = clock_pub
+        if wait_for_subscribers > 0 and pubs:
+            deadline = time.monotonic() + wait_timeout_s
+            while not stop_event.is_set():
+                missing = [t for t, p in waited.items() if p.get_subscription_count() < wait_for_subscribers]
+                if not missing:
+                    break
+                if time.monotonic() > deadline:
+                    log.warning(f"replay: no {wait_for_subscribers} subscriber(s) on {missing} after "
+                                f"{wait_timeout_s} s; playing anyway")
+                    break
+                stop_event.wait(0.02)
+
+        def publish_clock(ns: int) -> None:
+            if clock_pub is not None:
+                clock_pub.publish(Clock(clock=_time_msg(ns)))
+
+        first = reader.start_time_ns
+        if first is None or not pubs:
+            log.info("replay: nothing to play")
+            return 0
+        begin = first + int(round(start_s * 1e9))
+        period_ns = int(1e9 / clock_rate_hz) if clock else 0
+        while not stop_event.is_set():
+            wall0 = time.monotonic_ns()
+            next_tick = wall0
+            publish_clock(begin)
+            for m in reader.messages(topics=list(pubs), start_ns=begin, raw=True):
+                if stop_event.is_set():
+                    break
+                if rate > 0:
+                    target = wall0 + int((m.log_time_ns - begin) / rate)
+                    while not stop_event.is_set():
+                        now = time.monotonic_ns()
+                        if now >= target:
+                            break
+                        if clock and now >= next_tick:
+                            publish_clock(begin + int((now - wall0) * rate))
+                            next_tick += period_ns
+                            if next_tick < now:  # fell behind: do not burst
+                                next_tick = now + period_ns
+                        wake = min(target, next_tick) if clock else target
+                        stop_event.wait(max(0.0, (wake - now) / 1e9))
+                    if stop_event.is_set():
+                        break
+                publish_clock(m.log_time_ns)
+                pubs[m.topic].publish(m.data)
+                published += 1
+            if not loop:
+                break
+        for p in waited.values():  # let reliable subscribers acknowledge the tail
+            p.wait_for_all_acked(Duration(seconds=2.0))
+        return published
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if own_init:
+            rclpy.try_shutdown(context=ctx)
+
+
+def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``replay`` options to an argparse parser.
+
+    Options: ``BAG``, ``--rate X`` (0 = as fast as possible), ``--loop``, ``--topics T ...``,
+    ``--start S`` (seconds skipped), ``--clock [HZ]`` (on by default, 40 Hz) / ``--no-clock``,
+    ``--wait-for-subscribers N``, ``--node-name NAME``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The same parser.
+    """
+    parser.add_argument("bag", metavar="BAG", help="bag folder or .mcap file")
+    parser.add_argument("--rate", type=float, default=1.0,
+                        help="playback speed factor; 0 = as fast as possible (default 1)")
+    parser.add_argument("--loop", action="store_true", help="play again from the start at the end")
+    parser.add_argument("--topics", nargs="+", metavar="TOPIC", default=None,
+                        help="replay only these topics (default: all)")
+    parser.add_argument("--start", type=float, default=0.0, metavar="S",
+                        help="skip the first S seconds of the bag (default 0)")
+    parser.add_argument("--clock", dest="clock_hz", type=float, nargs="?", const=DEFAULT_CLOCK_HZ,
+                        default=DEFAULT_CLOCK_HZ, metavar="HZ",
+                        help="publish /clock at HZ (default: on, 40 Hz); the recorded /clock is not replayed")
+    parser.add_argument("--no-clock", dest="clock_hz", action="store_const", const=0.0,
+                        help="do not publish /clock; replay the recorded /clock topic instead")
+    parser.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                        help="wait (up to 10 s) until every topic has N subscribers before playing")
+    parser.add_argument("--node-name", default=DEFAULT_NODE_NAME, help="player node name")
+    return parser
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    """Run a replay from parsed :func:`add_replay_arguments` options; SIGINT/SIGTERM stop it.
+
+    Returns
+    -------
+    int
+        0 when played to the end (or stopped by a signal), 1 on a bad bag, topic or option
+        (one line on stderr).
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = threading.Event()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for s in (signal.SIGINT, signal.SIGTERM):
+            previous[s] = signal.signal(s, lambda _n, _f: stop.set())
+    ctx = Context()
+    try:
+        rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+        count = replay(
+            args.bag,
+            rate=args.rate,
+            loop=args.loop,
+            topics=args.topics,
+            start_s=args.start,
+            clock=args.clock_hz > 0,
+            clock_rate_hz=args.clock_hz if args.clock_hz > 0 else DEFAULT_CLOCK_HZ,
+            node_name=args.node_name,
+            context=ctx,
+            wait_for_subscribers=args.wait_for_subscribers,
+            stop_event=stop,
+        )
+        print(f"replay: published {count} message(s) from {args.bag}", file=sys.stderr)
+        return 0
+    except (BagError, ValueError, msgdefs.MessageDefinitionError) as exc:
+        print(f"replay: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m dct_mount_sim.recording.replay`` entry point."""
+    parser = argparse.ArgumentParser(prog="replay", description="Replay a rosbag2 MCAP bag with /clock.")
+    add_replay_arguments(parser)
+    return run_replay(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,327 @@
+"""Recorder node: writes subscribed topics to a rosbag2-layout MCAP bag, like ``ros2 bag record -s mcap``.
+
+Node name ``recorder``. Parameters
+---------------------------------
+topics : string[]
+    Fully qualified topics to record. Default: the keys of
+    :data:`dct_mount_sim.recording.topics.DEFAULT_TOPICS`.
+topic_types : string[]
+    ``pkg/msg/Type`` per entry of ``topics`` (same length). When empty, a topic listed in
+    ``DEFAULT_TOPICS`` takes the type given there, any other topic is subscribed once its type
+    is seen in the ROS graph (checked every 0.5 s of wall time).
+output_dir : string
+    Folder in which the bag folder is created (default ``.``).
+bag_name : string
+    Bag folder name; the MCAP file is ``<output_dir>/<bag_name>/<bag_name>_0.mcap``. Default
+    ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time at start). The folder must not exist or be empty.
+use_sim_time : bool
+    Standard rclpy parameter; set it true in normal use so that log times are sim time.
+
+Behaviour
+---------
+* Subscriptions take serialised messages (``raw=True``) and write the bytes unchanged:
+  ``log_time`` = node clock now (sim time with ``use_sim_time``; zero before the first
+  ``/clock``), ``publish_time`` = DDS source timestamp (wall clock; the log time if unknown),
+  as rosbag2 does.
+* QoS: reliable, keep last 1000, volatile (``/clock``: best effort, keep last 1000, which also
+  receives reliable publishers).
+* A topic enters the bag with its first message, with the QoS offered by the publishers seen
+  in the graph at that moment; a subscribed topic that has publishers but no message by the
+  end is added at close with a zero count.
+* The bag is closed validly (summary, footer, ``metadata.yaml``) on normal shutdown,
+  SIGINT, SIGTERM and exceptions; :func:`main` installs its own SIGINT/SIGTERM handlers that
+  request shutdown, the spin loop checks the request every 0.1 s, then messages already
+  received are written (at most 1 s) before the bag is closed.
+
+Run: ``python -m dct_mount_sim.ros.recorder_node --ros-args -p use_sim_time:=true -p bag_name:=run1``.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from dct_mount_sim.recording import msgdefs
+from dct_mount_sim.recording.bag_writer import BagWriter
+from dct_mount_sim.recording.errors import BagError
+from dct_mount_sim.recording.qos import qos_to_dict
+from dct_mount_sim.recording.topics import DEFAULT_TOPICS
+
+SUBSCRIPTION_DEPTH = 1000
+DISCOVERY_PERIOD_S = 0.5
+
+
+def default_bag_name(now: float | None = None) -> str:
+    """rosbag2's default bag folder name, ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time)."""
+    return time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S", time.localtime(now))
+
+
+def subscription_qos(topic: str) -> QoSProfile:
+    """Recorder subscription QoS of a topic (see module docstring)."""
+    reliability = ReliabilityPolicy.BEST_EFFORT if topic == "/clock" else ReliabilityPolicy.RELIABLE
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=SUBSCRIPTION_DEPTH,
+        reliability=reliability,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+class Recorder(Node):
+    """rclpy node recording topics to an MCAP bag (see module docstring for parameters).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``, ``context``).
+
+    Attributes
+    ----------
+    bag_path : pathlib.Path
+        Bag folder being written.
+    writer : BagWriter
+
+    Raises
+    ------
+    ValueError
+        Bad parameters (one line naming the parameter).
+    BagError
+        The bag folder exists and is not empty, or cannot be created.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        topics = self._string_array("topics", list(DEFAULT_TOPICS),
+                                    "Fully qualified topics to record")
+        types = self._string_array("topic_types", [],
+                                   "pkg/msg/Type per topic (same length as topics), or empty")
+        output_dir = self.declare_parameter(
+            "output_dir", ".", ParameterDescriptor(description="Folder that receives the bag folder")
+        ).value
+        bag_name = self.declare_parameter(
+            "bag_name", "", ParameterDescriptor(description="Bag folder name (default rosbag2_<time>)")
+        ).value
+        if not topics:
+            raise ValueError("parameter topics: empty list, nothing to record")
+        if len(set(topics)) != len(topics):
+            raise ValueError(f"parameter topics: duplicate entries in {topics}")
+        resolved = [self.resolve_topic_name(t) for t in topics]
+        if types and len(types) != len(topics):
+            raise ValueError(
+                f"parameter topic_types: {len(types)} entries, but topics has {len(topics)}"
+            )
+        self._types: dict[str, str | None] = {}
+        for i, topic in enumerate(resolved):
+            type_name = types[i] if types else DEFAULT_TOPICS.get(topic)
+            if type_name:
+                try:
+                    type_name = msgdefs.parse_type_name(type_name).full
+                    msgdefs.get_message_class(type_name)
+                except msgdefs.MessageDefinitionError as exc:
+                    raise ValueError(f"parameter topic_types: topic {topic}: {exc}") from None
+            self._types[topic] = type_name or None
+        name = bag_name or default_bag_name()
+        self.bag_path = Path(output_dir or ".") / name
+        self.writer = BagWriter(self.bag_path, name)
+        self._lock = threading.Lock()
+        self._subs = {}
+        self._added: set[str] = set()
+        self._closed = False
+        for topic, type_name in self._types.items():
+            if type_name:
+                self._subscribe(topic, type_name)
+        self._discovery_timer = None
+        if any(t is None for t in self._types.values()):
+            self._discovery_timer = self.create_timer(
+                DISCOVERY_PERIOD_S, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+        self.get_logger().info(
+            f"recording {len(self._types)} topic(s) to {self.writer.mcap_path}"
+        )
+
+    # ---------------------------------------------------------------- setup
+    def _string_array(self, name: str, default: list[str], description: str) -> list[str]:
+        desc = ParameterDescriptor(description=description)
+        if default:
+            value = self.declare_parameter(name, default, desc).value
+        else:
+            self.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc)
+            try:
+                value = self.get_parameter(name).value
+            except ParameterUninitializedException:
+                value = []
+        if value is None:
+            return []
+        if not all(isinstance(v, str) for v in value):
+            raise ValueError(f"parameter {name}: expected a list of strings, got {value!r}")
+        return [v for v in value if v != ""]
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        cls = msgdefs.get_message_class(type_name)
+        self._types[topic] = type_name
+
+        def callback(data, info):  # two parameters: rclpy then passes the MessageInfo
+            self._on_message(topic, data, info)
+
+        self._subs[topic] = self.create_subscription(
+            cls, topic, callback, subscription_qos(topic), raw=True
+        )
+
+    def _discover(self) -> None:
+        pending = [t for t, ty in self._types.items() if ty is None]
+        if not pending:
+            if self._discovery_timer is not None:
+                self._discovery_timer.cancel()
+            return
+        graph = dict(self.get_topic_names_and_types())
+        for topic in pending:
+            found = graph.get(topic)
+            if not found:
+                continue
+            if len(found) > 1:
+                self.get_logger().warning(
+                    f"topic {topic} has several types {found}; recording {found[0]}"
+                )
+            try:
+                self._subscribe(topic, found[0])
+            except msgdefs.MessageDefinitionError as exc:
+                self.get_logger().error(f"cannot record {topic}: {exc}")
+                self._types[topic] = ""  # give up on it, do not retry
+
+    def _offered_qos(self, topic: str) -> list[dict]:
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:  # noqa: BLE001 - graph unavailable during shutdown
+            infos = []
+        profiles = [qos_to_dict(i.qos_profile) for i in infos]
+        return profiles or [qos_to_dict(subscription_qos(topic))]
+
+    # ------------------------------------------------------------- callback
+    def _on_message(self, topic: str, data: bytes, info) -> None:
+        log_ns = self.get_clock().now().nanoseconds
+        pub_ns = 0
+        if isinstance(info, dict):
+            pub_ns = int(info.get("source_timestamp") or 0)
+        with self._lock:
+            if self._closed:
+                return
+            if topic not in self._added:
+                self.writer.add_topic(topic, self._types[topic], self._offered_qos(topic))
+                self._added.add(topic)
+            self.writer.write(topic, data, log_ns, pub_ns if pub_ns > 0 else None)
+
+    # ---------------------------------------------------------------- close
+    @property
+    def closed(self) -> bool:
+        """True once the bag is closed."""
+        return self._closed
+
+    def close(self) -> None:
+        """Stop recording and finish the bag (idempotent; safe from atexit/finally paths)."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            try:
+                for topic, type_name in self._types.items():
+                    if type_name and topic not in self._added:
+                        try:
+                            infos = self.get_publishers_info_by_topic(topic)
+                        except Exception:  # noqa: BLE001 - context already shut down
+                            infos = []
+                        if infos:
+                            offered = [qos_to_dict(i.qos_profile) for i in infos]
+                            self.writer.add_topic(topic, type_name, offered)
+                            self._added.add(topic)
+            finally:
+                self.writer.close()
+        self.get_logger().info(
+            f"bag closed: {self.writer.mcap_path} ({self.writer.message_count} messages)"
+        )
+
+    def destroy_node(self) -> None:
+        """Close the bag, then destroy the node."""
+        try:
+            self.close()
+        finally:
+            super().destroy_node()
+
+
+def drain(executor, node: Recorder, max_s: float = 1.0) -> None:
+    """Execute callbacks still pending after a stop request (messages already received).
+
+    Runs ``executor.spin_once`` until five calls in a row wrote nothing, or ``max_s`` [s] of
+    wall time passed, so that a SIGTERM still ends the process promptly.
+    """
+    deadline = time.monotonic() + max_s
+    idle = 0
+    while idle < 5 and time.monotonic() < deadline and node.context.ok():
+        before = node.writer.message_count
+        executor.spin_once(timeout_sec=0.01)
+        idle = idle + 1 if node.writer.message_count == before else 0
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point: record until SIGINT/SIGTERM or ROS shutdown.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command line (ROS arguments after ``--ros-args``); default ``sys.argv``.
+
+    Returns
+    -------
+    int
+        0 on a clean stop, 1 on bad parameters or a bag error.
+    """
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = threading.Event()
+
+    def request_stop(signum, _frame):
+        stop.set()
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    rc = 0
+    try:
+        try:
+            node = Recorder()
+        except (ValueError, BagError) as exc:
+            print(f"recorder: {exc}", file=sys.stderr)
+            return 1
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        drain(executor, node)
+    except BagError as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        rc = 1
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
