@@ -29,6 +29,7 @@ import atexit
 import os
 import tempfile
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,17 @@ CHUNK_SIZE = 768 * 1024
 ROSBAG2_VERSION = 9
 """Metadata version written (rosbag2 Jazzy)."""
 ROS_DISTRO = "jazzy"
+
+
+def default_bag_name(now: float | None = None) -> str:
+    """rosbag2's default bag folder name, ``rosbag2_YYYY_MM_DD-HH_MM_SS``.
+
+    Parameters
+    ----------
+    now : float, optional
+        POSIX time [s]; default the current time. Local time is used, as rosbag2 does.
+    """
+    return time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S", time.localtime(now))
 
 
 class _YamlDumper(yaml.SafeDumper):

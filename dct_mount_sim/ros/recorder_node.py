@@ -54,18 +54,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dct_mount_sim.recording import msgdefs
-from dct_mount_sim.recording.bag_writer import BagWriter
+from dct_mount_sim.recording.bag_writer import BagWriter, default_bag_name
 from dct_mount_sim.recording.errors import BagError
 from dct_mount_sim.recording.qos import qos_to_dict
 from dct_mount_sim.recording.topics import DEFAULT_TOPICS
 
 SUBSCRIPTION_DEPTH = 1000
 DISCOVERY_PERIOD_S = 0.5
-
-
-def default_bag_name(now: float | None = None) -> str:
-    """rosbag2's default bag folder name, ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time)."""
-    return time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S", time.localtime(now))
 
 
 def subscription_qos(topic: str) -> QoSProfile:
@@ -312,14 +307,16 @@ def main(args: list[str] | None = None) -> int:
         print(f"recorder: {exc}", file=sys.stderr)
         rc = 1
     finally:
-        if node is not None:
-            try:
-                node.close()
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-        for s, h in previous.items():
-            signal.signal(s, h)
+        try:
+            if node is not None:
+                try:
+                    node.close()  # a failure to finish the bag propagates, after the cleanup below
+                finally:
+                    node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for s, h in previous.items():
+                signal.signal(s, h)
     return rc
 
 

@@ -193,3 +193,22 @@ def test_no_warning_for_complete_file(written_bag):
         warnings.simplefilter("error", TruncatedBagWarning)
         with BagReader(bag_dir) as r:
             assert not r.truncated
+
+
+@pytest.mark.parametrize("compression", [CompressionType.ZSTD, CompressionType.LZ4])
+def test_compressed_chunks_are_read(tmp_path, compression):
+    from geometry_msgs.msg import Vector3
+    from rclpy.serialization import serialize_message
+
+    p = tmp_path / "compressed.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f, compression=compression, chunk_size=256)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("geometry_msgs/msg/Vector3", "ros2msg",
+                                msgdefs.full_text("geometry_msgs/msg/Vector3").encode())
+        cid = w.register_channel("/v", "cdr", sid)
+        for i in range(40):
+            w.add_message(cid, log_time=i, data=serialize_message(Vector3(x=float(i))), publish_time=i)
+        w.finish()
+    with BagReader(p) as r:
+        assert [m.message.x for m in r.messages()] == [float(i) for i in range(40)]

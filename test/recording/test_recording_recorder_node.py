@@ -69,7 +69,8 @@ def test_in_process_recorder_with_sim_time(ros_context, tmp_path):
         clock_pub = pub_node.create_publisher(type(clock_msg(0)), "/clock", 10)
         jerk_pub = pub_node.create_publisher(Vector3Stamped, "/vehicle/jerk", 10)
         cmd_pub = pub_node.create_publisher(JointState, "/dct/gear_command", 10)
-        pubs = (clock_pub, jerk_pub, cmd_pub)
+        silent_pub = pub_node.create_publisher(JointState, "/engine/torque", 10)  # never publishes
+        pubs = (clock_pub, jerk_pub, cmd_pub, silent_pub)
         spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs), "recorder subscriptions")
         clocks = [2_000_000_000 + k * 1_000_000 for k in range(1, 21)]
         for k, t in enumerate(clocks):
@@ -110,7 +111,9 @@ def test_in_process_recorder_with_sim_time(ros_context, tmp_path):
         assert 1 <= clock_count <= 20
         # offered QoS recorded from the graph: the test publisher's reliable profile
         assert bag.topics["/vehicle/jerk"].qos_profiles[0]["reliability"] == "reliable"
-        # topics of DEFAULT_TOPICS without publisher are not in the bag
+        # a topic with a publisher but no message is listed with count 0; one without is absent
+        assert bag.topics["/engine/torque"].message_count == 0
+        assert bag.metadata["topics_with_message_count"][-1]["topic_metadata"]["name"] == "/engine/torque"
         assert "/sim/status" not in bag.topics
 
 
@@ -242,3 +245,53 @@ def test_recorder_process_stops_on_signal_with_valid_bag(ros_context, tmp_path, 
         assert all(t == 0 or t in clocks for t in times)  # sim time (0 before the first /clock)
         assert times == sorted(times)
         assert bag.metadata["message_count"] == bag.message_count
+
+
+CRASHING_RECORDER = """
+import sys
+from dct_mount_sim.ros import recorder_node as rn
+
+original = rn.Recorder._on_message
+
+def failing(self, topic, data, info):
+    original(self, topic, data, info)
+    raise RuntimeError("callback failed on purpose")
+
+rn.Recorder._on_message = failing
+sys.exit(rn.main(sys.argv[1:]))
+"""
+
+
+def test_exception_in_callback_still_closes_the_bag(ros_context, tmp_path):
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.executors import SingleThreadedExecutor
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CRASHING_RECORDER, "--ros-args", "-p", f"output_dir:={tmp_path}",
+         "-p", "bag_name:=crash"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    node = rclpy.create_node("crash_test_publisher", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    try:
+        pub = node.create_publisher(Vector3Stamped, "/vehicle/jerk", 10)
+        spin_until(ex, lambda: pub.get_subscription_count() >= 1 or proc.poll() is not None,
+                   "recorder subscription")
+        pub.publish(Vector3Stamped())
+        try:
+            _out, err = proc.communicate(timeout=MATCH_LIMIT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail("recorder did not stop after the callback exception")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        node.destroy_node()
+        ex.shutdown()
+    assert proc.returncode != 0 and "callback failed on purpose" in err
+    with BagReader(tmp_path / "crash") as bag:
+        assert not bag.truncated
+        assert bag.topics["/vehicle/jerk"].message_count == 1
