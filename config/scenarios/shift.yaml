@@ -1,0 +1,29 @@
+# Paper section 3.2: the launch of start.yaml, then a 1->2 upshift from 2.5 s to 3.1 s:
+# torque phase (clutch 1 releases while clutch 2 takes over), then inertia phase
+# (engine speed pulled down to the clutch 2 speed with torque intervention); clutch 2 locks by 3.1 s.
+name: shift
+duration_s: 3.8
+initial:
+  kind: rest
+  engine_speed_rpm: 750.0
+  odd_gear: 1
+  even_gear: 2
+controller:
+  launch_start_s: 0.5
+  launch_target_rpm: 1800.0
+  launch_ramp_s: 1.0
+  clutch1_launch_force_n: 2150.0
+  clutch_force_ramp_s: 0.35
+  clutch_clamp_force_n: 4500.0
+  clamp_ramp_s: 0.1
+  speed_pid_kp: 0.02
+  speed_pid_ki: 0.2
+  speed_pid_kd: 0.0
+  shift_start_s: 2.5
+  shift_torque_phase_s: 0.2
+  shift_end_s: 3.1
+  shift_lock_margin_s: 0.05
+  clutch2_shift_force_n: 2600.0
+events:
+  shift: [2.5, 3.1]
+  after_shift: [3.1, 3.8]

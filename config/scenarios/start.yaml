@@ -1,0 +1,25 @@
+# Paper section 3.1: launch in first gear. Engine at idle; from 0.5 s a PID makes the engine
+# speed follow a ramp to 1800 rpm while clutch 1 engages; clutch 1 locks at about 2 s.
+name: start
+duration_s: 3.0
+initial:
+  kind: rest
+  engine_speed_rpm: 750.0
+  odd_gear: 1
+  even_gear: 2
+controller:
+  launch_start_s: 0.5
+  launch_target_rpm: 1800.0
+  launch_ramp_s: 1.0
+  clutch1_launch_force_n: 2150.0
+  clutch_force_ramp_s: 0.35
+  clutch_clamp_force_n: 4500.0
+  clamp_ramp_s: 0.1
+  speed_pid_kp: 0.02
+  speed_pid_ki: 0.2
+  speed_pid_kd: 0.0
+  shift_start_s: -1.0
+driver:
+  pedal: [[0.0, 0.0], [0.5, 0.0], [0.6, 0.5], [10.0, 0.5]]
+events:
+  launch: [0.5, 2.3]

@@ -1,0 +1,205 @@
+"""Command line: ``dct-mount-sim COMMAND ...``.
+
+Commands: simulate, modes, demo, launch, replay (and the study commands registered by
+:mod:`dct_mount_sim.studies.cli` when present). Exit codes: 0 ok, 1 run failed, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+EXIT_OK, EXIT_RUN, EXIT_INPUT = 0, 1, 2
+
+
+def _progress_printer(label: str):
+    """A progress callback printing a one-line bar to stderr (only on a terminal)."""
+    if not sys.stderr.isatty():
+        return None
+    state = {"last": -1}
+
+    def cb(frac: float):
+        pct = int(frac * 100)
+        if pct != state["last"]:
+            state["last"] = pct
+            bar = "#" * (pct // 4)
+            sys.stderr.write(f"\r{label} [{bar:<25}] {pct:3d}%")
+            if pct >= 100:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    return cb
+
+
+def result_json(cfg, res) -> dict:
+    """The JSON document of ``simulate --json`` (also the base of ``launch --json``)."""
+    from .metrics import compute_metrics
+
+    return {
+        "scenario": cfg.scenario.name,
+        "mount": cfg.mount_mode,
+        "sim_time_s": res.sim_time_s,
+        "wall_time_s": res.wall_time_s,
+        "metrics": compute_metrics(res.time, res.signals["jerk_m_s3"], cfg.scenario),
+    }
+
+
+def add_config_arguments(p: argparse.ArgumentParser, scenario: bool = True) -> None:
+    if scenario:
+        p.add_argument("scenario", help="scenario name (start, shift, tip_in_out) or a scenario YAML path")
+    p.add_argument("--no-mount", action="store_true", help="rigid-mount variant (powertrain fixed to the body)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a parameter, e.g. --set mount.stiffness_scale=3 (repeatable)")
+    p.add_argument("--vehicle-config", default=None, help="alternative vehicle YAML")
+
+
+def load_from_args(args, scenario=None):
+    from .params import load_config
+
+    return load_config(scenario or args.scenario, args.overrides, no_mount=args.no_mount,
+                       vehicle_path=args.vehicle_config)
+
+
+def cmd_simulate(args) -> int:
+    from .metrics import format_table
+    from .results import write_csv_atomic, write_json_atomic
+
+    cfg = load_from_args(args)
+    for path in (args.json, args.csv):
+        if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            raise InputError(f"{path}: directory does not exist")
+    if args.runner == "cosim":
+        from .cosim.runner import run_cosim as run
+    else:
+        from .solvers.monolithic import run_monolithic as run
+    res = run(cfg, progress=_progress_printer(f"{cfg.scenario.name} ({cfg.mount_mode})"))
+    doc = result_json(cfg, res)
+    print(format_table(doc["metrics"], f"scenario {cfg.scenario.name}, mount {cfg.mount_mode}, "
+                       f"{res.sim_time_s:.3f} s simulated in {res.wall_time_s:.2f} s"))
+    if args.json:
+        write_json_atomic(args.json, doc)
+    if args.csv:
+        write_csv_atomic(args.csv, res.signals)
+    return EXIT_OK
+
+
+def cmd_modes(args) -> int:
+    import json
+
+    from .physics.mounts import DOF_NAMES, modal_analysis
+
+    cfg = load_from_args(args, scenario="start")
+    m = modal_analysis(cfg)
+    doc = {
+        "frequencies_hz": [float(f) for f in m.frequencies_hz],
+        "dominant_dof": list(m.dominant_dof),
+        "energy_fraction": {DOF_NAMES[k]: [float(v) for v in m.energy_fraction[k]] for k in range(6)},
+        "torque_roll_axis": [float(v) for v in m.torque_roll_axis],
+    }
+    if args.json:
+        from .results import write_json_atomic
+
+        write_json_atomic(args.json, doc)
+    print("mode  freq [Hz]  dominant  " + "  ".join(f"{d:>7}" for d in DOF_NAMES))
+    for r in range(6):
+        shares = "  ".join(f"{100 * m.energy_fraction[k, r]:6.1f}%" for k in range(6))
+        print(f"{r + 1:>4}  {m.frequencies_hz[r]:9.2f}  {m.dominant_dof[r]:>8}  {shares}")
+    tra = m.torque_roll_axis
+    print(f"torque roll axis (vehicle frame): [{tra[0]:.3f}, {tra[1]:.3f}, {tra[2]:.3f}]")
+    if args.json is None and args.print_json:
+        print(json.dumps(doc, indent=2))
+    return EXIT_OK
+
+
+def cmd_demo(args) -> int:
+    """Main job: start scenario with and without mount, metric table, plot."""
+    from .metrics import format_table
+    from .solvers.monolithic import run_monolithic
+
+    out_dir = args.out
+    os.makedirs(out_dir, exist_ok=True)
+    runs = {}
+    for no_mount in (False, True):
+        args.no_mount = no_mount
+        cfg = load_from_args(args, scenario="start")
+        res = run_monolithic(cfg, progress=_progress_printer(f"start ({cfg.mount_mode})"))
+        runs[cfg.mount_mode] = (cfg, res)
+        print(format_table(result_json(cfg, res)["metrics"], f"start, mount {cfg.mount_mode}"))
+        print()
+    try:
+        plots = importlib.import_module("dct_mount_sim.studies.plots")
+        path = os.path.join(out_dir, "start_jerk.png")
+        plots.plot_with_without(runs, path)
+        print(f"plot: {path}")
+    except ModuleNotFoundError:
+        print("plot: dct_mount_sim.studies.plots not available yet")
+    return EXIT_OK
+
+
+class InputError(ValueError):
+    """Bad command-line input (exit 2)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="dct-mount-sim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("simulate", help="run a scenario with the monolithic solver, print jerk metrics")
+    add_config_arguments(p)
+    p.add_argument("--json", default=None, metavar="FILE", help="write metrics JSON")
+    p.add_argument("--csv", default=None, metavar="FILE", help="write the 1 kHz time series")
+    p.add_argument("--runner", choices=("monolithic", "cosim"), default="monolithic",
+                   help="monolithic solver (default) or the in-process co-simulation runner")
+    p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser("modes", help="natural frequencies and energy decoupling of the mounting system")
+    add_config_arguments(p, scenario=False)
+    p.add_argument("--json", default=None, metavar="FILE", help="write the modal results as JSON")
+    p.add_argument("--print-json", action="store_true", help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_modes)
+    p = sub.add_parser("demo", help="the main job: start scenario with and without mount, table and plot")
+    p.add_argument("--out", default="out", help="folder for the plot (default out/)")
+    add_config_arguments(p, scenario=False)
+    p.set_defaults(func=cmd_demo)
+    for mod, name, helptext, adder, runner in (
+        ("dct_mount_sim.launch.cli_glue", "launch", "start the ROS 2 node set for a scenario",
+         "add_launch_arguments", "run_launch"),
+        ("dct_mount_sim.recording.replay", "replay", "republish a recording on its topics with /clock",
+         "add_replay_arguments", "run_replay"),
+    ):
+        try:
+            m = importlib.import_module(mod)
+        except ImportError:
+            continue
+        sp = sub.add_parser(name, help=helptext)
+        getattr(m, adder)(sp)
+        sp.set_defaults(func=getattr(m, runner))
+    try:
+        studies = importlib.import_module("dct_mount_sim.studies.cli")
+        studies.register(sub)
+    except ModuleNotFoundError as exc:
+        if exc.name and not exc.name.startswith("dct_mount_sim.studies"):
+            raise
+    return parser
+
+
+def main(argv=None) -> int:
+    from .params import ConfigError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ConfigError, InputError) as exc:
+        print(f"dct-mount-sim: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("dct-mount-sim: interrupted", file=sys.stderr)
+        return 130
+    except RuntimeError as exc:  # SimulationError, CosimError
+        print(f"dct-mount-sim: error: {exc}", file=sys.stderr)
+        return EXIT_RUN
+
+
+if __name__ == "__main__":
+    sys.exit(main())

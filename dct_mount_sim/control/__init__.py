@@ -1,0 +1,1 @@
+"""Controllers and scenario drivers (plain Python, discrete time; no ROS)."""

@@ -1,0 +1,20 @@
+"""Build the scenario's controller and driver from a Config and its initial state."""
+
+from __future__ import annotations
+
+from ..params import Config
+from ..physics.steady import InitialState
+from .driver import PedalProfile
+from .shift_controller import LaunchShiftController
+
+
+def make_controller(cfg: Config, init: InitialState) -> LaunchShiftController:
+    return LaunchShiftController(
+        cfg.scenario.controller, cfg.engine.idle_speed_rpm, cfg.cosim.h_comm_s, init.gears,
+        idle_throttle=init.idle_throttle, base_throttle=init.throttle,
+        active_clutch=cfg.scenario.initial.active_clutch,
+    )
+
+
+def make_driver(cfg: Config) -> PedalProfile:
+    return PedalProfile(cfg.scenario.driver)

@@ -1,0 +1,122 @@
+"""Launch control, clutch-to-clutch 1->2 upshift and torque intervention (paper section 3).
+
+The controller is discrete: :meth:`LaunchShiftController.update` runs once per communication
+step with the latest measurements and returns the clutch normal forces, the gears to hold
+on each shaft and the throttle.
+
+Phases
+------
+idle     engine-speed PID holds idle; clutches open.
+launch   (from ``launch_start_s``) the PID tracks a ramp from idle to ``launch_target_rpm``;
+         clutch 1 normal force ramps to ``clutch1_launch_force_n``; once clutch 1 locks its
+         force ramps to ``clutch_clamp_force_n`` and the PID holds the speed reached.
+torque   (from ``shift_start_s``, ``shift_torque_phase_s`` long) clutch 1 releases while clutch 2
+         ramps to ``clutch2_shift_force_n``.
+inertia  the PID pulls the engine speed down a ramp to the clutch 2 disc speed (torque
+         intervention) so that clutch 2 locks by ``shift_end_s - shift_lock_margin_s``;
+         after lock clutch 2 clamps and the PID holds the speed reached.
+cruise   (no launch configured) throttle = base + pedal (``tip_throttle_high`` - base);
+         the active clutch clamped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..params.schema import ControllerParams
+from .pid import PID
+
+RPM = math.pi / 30.0
+
+
+@dataclass
+class Measurements:
+    """What the controller reads each step (SI units)."""
+
+    engine_speed_rad_s: float
+    clutch_locked: tuple  # (bool, bool)
+    clutch_disc_speed_rad_s: tuple  # (float, float)
+    wheel_speed_rad_s: float
+    pedal: float
+
+
+@dataclass
+class Commands:
+    clutch_force_n: tuple  # (clutch 1, clutch 2)
+    gears: tuple  # (odd shaft, even shaft)
+    throttle: float
+
+
+class LaunchShiftController:
+    """See module docstring. State lives in the instance (one instance per run)."""
+
+    def __init__(self, params: ControllerParams, idle_rpm: float, dt_s: float, initial_gears: tuple,
+                 idle_throttle: float, base_throttle: float, active_clutch: int):
+        self.p = params
+        self.dt = dt_s
+        self.idle = idle_rpm * RPM
+        self.gears = tuple(initial_gears)
+        self.base_throttle = base_throttle
+        self.active = active_clutch
+        self.pid = PID(params.speed_pid_kp, params.speed_pid_ki, params.speed_pid_kd, dt_s, 0.0, 1.0)
+        self.pid.preset(idle_throttle)
+        self.phase = "cruise" if params.launch_start_s < 0 else "idle"
+        self.lock_time = None
+        self.hold_speed = None
+        self.inertia_start = None
+        self.clutch2_lock_time = None
+
+    def update(self, t: float, m: Measurements) -> Commands:
+        p = self.p
+        if self.phase == "cruise":
+            thr = self.base_throttle + m.pedal * (p.tip_throttle_high - self.base_throttle)
+            f = [0.0, 0.0]
+            if self.active:
+                f[self.active - 1] = p.clutch_clamp_force_n
+            return Commands(tuple(f), self.gears, min(1.0, max(0.0, thr)))
+        f1 = f2 = 0.0
+        target = self.idle
+        if self.phase == "idle" and t >= p.launch_start_s:
+            self.phase = "launch"
+        if self.phase == "launch":
+            s = min(1.0, (t - p.launch_start_s) / p.launch_ramp_s)
+            target = self.idle + s * (p.launch_target_rpm * RPM - self.idle)
+            ramp = min(1.0, (t - p.launch_start_s) / p.clutch_force_ramp_s)
+            f1 = ramp * p.clutch1_launch_force_n
+            if m.clutch_locked[0] and self.lock_time is None:
+                self.lock_time = t
+            if self.lock_time is not None:
+                c = min(1.0, (t - self.lock_time) / p.clamp_ramp_s)
+                f1 = p.clutch1_launch_force_n + c * (p.clutch_clamp_force_n - p.clutch1_launch_force_n)
+            if p.shift_start_s >= 0 and t >= p.shift_start_s:
+                self.phase = "torque"
+                self.hold_speed = m.engine_speed_rad_s
+        if self.phase == "torque":
+            s = min(1.0, (t - p.shift_start_s) / p.shift_torque_phase_s)
+            f1 = (1.0 - s) * p.clutch_clamp_force_n
+            f2 = s * p.clutch2_shift_force_n
+            target = self.hold_speed
+            if s >= 1.0:
+                self.phase = "inertia"
+                self.inertia_start = (t, m.engine_speed_rad_s)
+        if self.phase == "inertia":
+            t0, w0 = self.inertia_start
+            t_end = p.shift_end_s - p.shift_lock_margin_s
+            s = min(1.0, (t - t0) / max(t_end - t0, self.dt))
+            w_c2 = m.clutch_disc_speed_rad_s[1]
+            target = w0 + s * (w_c2 - w0)
+            f2 = p.clutch2_shift_force_n
+            if m.clutch_locked[1]:
+                self.phase = "geared2"
+                self.clutch2_lock_time = t
+                self.hold_speed = m.engine_speed_rad_s
+        if self.phase == "geared2":
+            c = min(1.0, (t - self.clutch2_lock_time) / p.clamp_ramp_s)
+            f2 = p.clutch2_shift_force_n + c * (p.clutch_clamp_force_n - p.clutch2_shift_force_n)
+            target = self.hold_speed
+        if self.phase in ("launch",) and self.lock_time is not None:
+            if self.hold_speed is None:
+                self.hold_speed = max(target, m.engine_speed_rad_s)
+        thr = self.pid.update(target - m.engine_speed_rad_s)
+        return Commands((f1, f2), self.gears, thr)

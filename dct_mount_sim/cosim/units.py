@@ -1,0 +1,360 @@
+"""The co-simulation units: engine, driveline, mount_vehicle, shift_controller, driver.
+
+Each unit wraps the same physics / controller code the monolithic solver uses. Port names are
+unique across producers, so the wiring is implicit: an input port reads the output port of
+the same name. Window bookkeeping (docs/cosim.md), tick ``n``, ``t_n = n H``:
+
+* driveline integrates window ``[t_n, t_{n+1}]`` and emits its state at ``t_{n+1}`` plus the
+  reaction waveform of that window;
+* mount_vehicle integrates the previous window ``[t_{n-1}, t_n]`` with that waveform (one tick
+  behind, so its inputs are interpolated, not extrapolated) and emits the state at ``t_n``;
+* engine emits the torque waveform of window ``n+1`` (driveline's next) and the shaking force
+  of window ``n`` (mount's next), from the crank state of ``t_n`` predicted forward;
+* shift_controller emits commands that the driveline applies from ``t_{n+1}``; the engine
+  turns the throttle into torque from ``t_{n+2}``.
+Every state-carrying port begins with the simulation time the values belong to.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.factory import make_controller, make_driver
+from ..control.shift_controller import Measurements
+from ..params import Config
+from ..physics.clutch import static_capacity
+from ..physics.driveline import D_CL_N, D_CL_R, D_MU_S, M_LOCK1, M_LOCK2, apply_gear_change
+from ..physics.gears import EVEN_GEARS, ODD_GEARS, gear_slot
+from ..physics.steady import initial_state
+from ..physics.vehicle import mount_forces, road_load
+from ..plant import Plant
+from ..solvers.kernels import advance_driveline, advance_mount, driveline_rhs, engine_waveform, full_rhs
+from ..solvers.monolithic import kernel_args
+from .unit import PortSpec, Unit, UnitState
+
+MAX_CLUTCH_FORCE_N = 20000.0
+
+
+class CosimError(RuntimeError):
+    """A unit's state went non-finite; the message names the time and the unit."""
+
+
+def _initial_coupling(plant: Plant, init):
+    """Values of the coupling signals at t = 0 from the shared initial state (one full RHS)."""
+    x = np.concatenate([init.theta, init.omega, init.xm])
+    eargs, dargs, margs = kernel_args(plant)
+    f = [0.0, 0.0]
+    ic = plant.cfg.scenario.initial
+    if ic.kind == "steady":
+        f[ic.active_clutch - 1] = plant.cfg.scenario.controller.clutch_clamp_force_n
+    dx = np.zeros(44)
+    out = np.zeros(10)
+    full_rhs(x, init.throttle, f[0], f[1], init.slots[0], init.slots[1], init.mode.copy(), *eargs, *dargs,
+             *margs, np.zeros(15), np.zeros(6), dx, out)
+    return x, dx, out, f
+
+
+class _Base(Unit):
+    def __init__(self, cfg: Config, plant: Plant | None = None):
+        super().__init__(cfg.cosim.h_comm_s)
+        self.cfg = cfg
+        self.plant = plant or Plant(cfg)
+        self.n_w = int(cfg.cosim.waveform_samples)
+        self.n_sub = int(round(cfg.cosim.h_comm_s / cfg.solver.step_s))
+        self.h = cfg.solver.step_s
+        self.init = initial_state(cfg, self.plant.driveline)
+        self.x0, self.dx0, self.out0, self.f0 = _initial_coupling(self.plant, self.init)
+
+    def t(self, tick: int) -> float:
+        return tick * self.h_comm_s
+
+
+class EngineUnit(_Base):
+    """Engine torque source (stateless): torque and shaking-force waveforms."""
+
+    name = "engine"
+
+    def __init__(self, cfg: Config, plant: Plant | None = None):
+        super().__init__(cfg, plant)
+        W = self.n_w
+        self.inputs = (PortSpec("crank_state", 4, "t [s], crank angle [rad], speed [rad/s], accel [rad/s^2]"),
+                       PortSpec("throttle_command", 1, "throttle 0..1"))
+        self.outputs = (
+            PortSpec("torque_waveform", W, "engine torque [N m] at W instants over the driveline's next window"),
+            PortSpec("shaking_waveform", W, "shaking force along the cylinder axis [N] over the mount's next window"),
+            PortSpec("engine_state", 4, "t [s], torque [N m], mean torque [N m], speed [rad/s]"),
+        )
+
+    def initial_state(self) -> UnitState:
+        return UnitState(np.zeros(0))
+
+    def _emit(self, tick: int, crank: np.ndarray, throttle: float):
+        W = self.n_w
+        p = self.plant
+        torque = np.empty(W)
+        shake = np.empty(W)
+        dummy = np.empty(W)
+        t_c = crank[0]
+        engine_waveform(self.t(tick + 1) - t_c, W, self.h_comm_s, crank[1:4], throttle, p.engine_p,
+                        p.map_throttle, p.map_speed, p.map_torque, torque, dummy)
+        engine_waveform(self.t(tick) - t_c, W, self.h_comm_s, crank[1:4], throttle, p.engine_p,
+                        p.map_throttle, p.map_speed, p.map_torque, dummy, shake)
+        from ..physics.engine import mean_torque
+
+        tm = mean_torque(throttle, crank[2], p.map_throttle, p.map_speed, p.map_torque)
+        return {"torque_waveform": torque, "shaking_waveform": shake,
+                "engine_state": np.array([self.t(tick + 1), torque[0], tm, crank[2]])}
+
+    def initial_outputs(self, state: UnitState):
+        crank = np.array([0.0, self.x0[0], self.x0[15], self.dx0[15]])
+        return self._emit(-1, crank, self.init.throttle)
+
+    def step(self, state: UnitState, inputs):
+        thr = float(inputs["throttle_command"][0])
+        if not math.isfinite(thr):
+            thr = 0.0
+            state.discrete["rejected"] = state.discrete.get("rejected", 0) + 1
+        thr = min(1.0, max(0.0, thr))
+        out = self._emit(state.tick, inputs["crank_state"], thr)
+        state.tick += 1
+        return out
+
+
+class DrivelineUnit(_Base):
+    """Crank through DMF, both clutches, gears, final drives, differential and half shaft."""
+
+    name = "driveline"
+
+    def __init__(self, cfg: Config, plant: Plant | None = None):
+        super().__init__(cfg, plant)
+        W = self.n_w
+        self.inputs = (
+            PortSpec("torque_waveform", W, "engine torque [N m] over this window"),
+            PortSpec("clutch_command", 2, "normal force clutch 1, clutch 2 [N]"),
+            PortSpec("gear_command", 2, "gear to hold on the odd shaft (0,1,3,5,7) and even shaft (0,2,4,6,-1)"),
+            PortSpec("wheel_state", 4, "t [s], wheel angle [rad], speed [rad/s], accel [rad/s^2]"),
+        )
+        self.outputs = (
+            PortSpec("crank_state", 4, "t [s], crank angle [rad], speed [rad/s], accel [rad/s^2]"),
+            PortSpec("reaction_waveform", 3 * W, "half-shaft torque [N m], its rate [N m/s], housing moment "
+                     "[N m] at W instants over the window just integrated"),
+            PortSpec("joint_states", 46, "t [s], 15 angles [rad], 15 speeds [rad/s], 15 accelerations [rad/s^2]"),
+            PortSpec("clutch_states", 12, "t [s], per clutch: slip [rad/s], torque [N m], locked 0/1, "
+                     "static capacity [N m], normal force [N]; then the clutch drum speed [rad/s]"),
+            PortSpec("gear_state", 3, "t [s], gear engaged on the odd and even shafts"),
+        )
+
+    def initial_state(self) -> UnitState:
+        return UnitState(self.x0[:30].copy(), {"mode": self.init.mode.copy(), "slots": self.init.slots.copy(),
+                                               "rejected": 0, "fn": list(self.f0)})
+
+    def _outputs(self, tick_end: int, state: UnitState, wave, fn, t_c):
+        x = state.x
+        mode = state.discrete["mode"]
+        slots = state.discrete["slots"]
+        t_end = self.t(tick_end)
+        dd = self.plant.driveline
+        alpha = state.discrete["alpha"]
+        cap = [static_capacity(f, dd.dp[D_CL_N], dd.dp[D_CL_R], dd.dp[D_MU_S]) for f in fn]
+        clutch = np.array([t_end,
+                           x[18] - x[19], t_c[0], mode[M_LOCK1], cap[0], fn[0],
+                           x[18] - x[23], t_c[1], mode[M_LOCK2], cap[1], fn[1], x[18]])
+        gears = np.array([t_end, ODD_GEARS[slots[0]], EVEN_GEARS[slots[1]]], dtype=float)
+        return {"crank_state": np.array([t_end, x[0], x[15], alpha[0]]), "reaction_waveform": wave,
+                "joint_states": np.concatenate([[t_end], x[:30], alpha]), "clutch_states": clutch,
+                "gear_state": gears}
+
+    def initial_outputs(self, state: UnitState):
+        state.discrete["alpha"] = self.dx0[15:30].copy()
+        W = self.n_w
+        wave = np.concatenate([np.full(W, self.out0[1]), np.zeros(W), np.full(W, self.out0[2])])
+        return self._outputs(0, state, wave, self.f0, (self.out0[3], self.out0[4]))
+
+    def _commands(self, state, inputs):
+        rej = 0
+        fn = []
+        for f in inputs["clutch_command"]:
+            if not math.isfinite(f):
+                rej += 1
+                f = 0.0
+            if f < 0.0 or f > MAX_CLUTCH_FORCE_N:
+                rej += 1
+                f = min(MAX_CLUTCH_FORCE_N, max(0.0, f))
+            fn.append(float(f))
+        want = []
+        for path, g in enumerate(inputs["gear_command"]):
+            table = ODD_GEARS if path == 0 else EVEN_GEARS
+            cur = table[state.discrete["slots"][path]]
+            if not math.isfinite(g) or int(g) != g or int(g) not in table:
+                rej += 1
+                g = cur
+            want.append(int(g))
+        state.discrete["rejected"] += rej
+        return fn, want
+
+    def step(self, state: UnitState, inputs):
+        n = state.tick
+        fn, want = self._commands(state, inputs)
+        mode = state.discrete["mode"]
+        slots = state.discrete["slots"]
+        x = state.x
+        dd = self.plant.driveline
+        for path in (0, 1):
+            slot = gear_slot(path, want[path])
+            if slot != slots[path] and mode[M_LOCK1 + path] < 0.5 and fn[path] == 0.0:
+                apply_gear_change(x[0:15], x[15:30], path, slots[path], slot, dd.gear_table)
+                slots[path] = slot
+        wheel_in = inputs["wheel_state"]
+        wheel = np.array([self.t(n) - wheel_in[0], wheel_in[1], wheel_in[2], wheel_in[3]])
+        W = self.n_w
+        wave = np.empty(3 * W)
+        out = np.zeros(9)
+        ok = advance_driveline(x, self.n_sub, self.h, self.h_comm_s, np.ascontiguousarray(inputs["torque_waveform"]),
+                               W, wheel, fn[0], fn[1], slots[0], slots[1], mode, dd.dp, dd.springs, dd.stage_angles,
+                               dd.stage_stiffness, dd.inertia, dd.sign, dd.gear_table, dd.fd_table,
+                               self.cfg.vehicle.wheel_radius_m, wave, out)
+        if not ok:
+            raise CosimError(f"state became non-finite at t = {self.t(n + 1):.4f} s in unit 'driveline'")
+        # accelerations at the window end (for the crank extrapolation and joint_states)
+        dx = np.zeros(30)
+        wheel_end = wheel.copy()
+        wheel_end[0] += self.h_comm_s
+        tmp = np.zeros(9)
+        driveline_rhs(x, self.h_comm_s, np.ascontiguousarray(inputs["torque_waveform"]), W, self.h_comm_s,
+                      wheel_end, fn[0], fn[1], slots[0], slots[1], mode, dd.dp, dd.springs, dd.stage_angles,
+                      dd.stage_stiffness, dd.inertia, dd.sign, dd.gear_table, dd.fd_table,
+                      self.cfg.vehicle.wheel_radius_m, np.zeros(15), dx, tmp)
+        state.discrete["alpha"] = dx[15:30].copy()
+        state.tick += 1
+        return self._outputs(n + 1, state, wave, fn, (tmp[2], tmp[3]))
+
+
+class MountVehicleUnit(_Base):
+    """Six-DOF powertrain on three mounts plus vehicle body and wheels (one window behind)."""
+
+    name = "mount_vehicle"
+
+    def __init__(self, cfg: Config, plant: Plant | None = None):
+        super().__init__(cfg, plant)
+        W = self.n_w
+        self.inputs = (PortSpec("reaction_waveform", 3 * W, "see driveline"),
+                       PortSpec("shaking_waveform", W, "see engine"))
+        self.outputs = (
+            PortSpec("wheel_state", 4, "t [s], wheel angle [rad], speed [rad/s], accel [rad/s^2]"),
+            PortSpec("vehicle_state", 6, "t [s], position [m], speed [m/s], accel [m/s^2], jerk [m/s^3], "
+                     "road load [N]"),
+            PortSpec("mount_forces", 10, "t [s], force on the body of the left, right, rear mount (x, y, z) [N]"),
+            PortSpec("mount_total", 7, "t [s], total force [N] and moment [N m] of the mounts on the body"),
+            PortSpec("powertrain_state", 13, "t [s], powertrain displacement (6) [m, rad] and rates (6)"),
+        )
+
+    def initial_state(self) -> UnitState:
+        return UnitState(self.x0[30:44].copy())
+
+    def _outputs(self, tick: int, xm, a_v, jerk, m_h, f_s):
+        t = self.t(tick)
+        rw = self.cfg.vehicle.wheel_radius_m
+        forces, total = mount_forces(xm, a_v, m_h, f_s, self.plant.mount)
+        f_load, _ = road_load(xm[13], self.plant.mount.vp)
+        return {
+            "wheel_state": np.array([t, xm[12] / rw, xm[13] / rw, a_v / rw]),
+            "vehicle_state": np.array([t, xm[12], xm[13], a_v, jerk, f_load]),
+            "mount_forces": np.concatenate([[t], forces.ravel()]),
+            "mount_total": np.concatenate([[t], total]),
+            "powertrain_state": np.concatenate([[t], xm[:12]]),
+        }
+
+    def initial_outputs(self, state: UnitState):
+        return self._outputs(0, state.x, self.out0[0], self.out0[8] if len(self.out0) > 8 else 0.0,
+                             self.out0[2], self.out0[6])
+
+    def step(self, state: UnitState, inputs):
+        n = state.tick
+        state.tick += 1
+        if n == 0:
+            state.discrete["last"] = self.initial_outputs(state)
+            return state.discrete["last"]
+        mv = self.plant.mount
+        out = np.zeros(4)
+        rwave = np.ascontiguousarray(inputs["reaction_waveform"])
+        swave = np.ascontiguousarray(inputs["shaking_waveform"])
+        ok = advance_mount(state.x, self.n_sub, self.h, self.h_comm_s, rwave, swave, self.n_w, mv.vp, mv.minv,
+                           mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl, mv.arm, out)
+        if not ok:
+            raise CosimError(f"state became non-finite at t = {self.t(n):.4f} s in unit 'mount_vehicle'")
+        return self._outputs(n, state.x, out[0], out[1], out[3], swave[-1])
+
+
+class ShiftControllerUnit(_Base):
+    """Launch control, shift schedule, clutch-to-clutch shifts, torque intervention."""
+
+    name = "shift_controller"
+
+    def __init__(self, cfg: Config, plant: Plant | None = None):
+        super().__init__(cfg, plant)
+        self.inputs = (PortSpec("crank_state", 4), PortSpec("clutch_states", 12), PortSpec("wheel_state", 4),
+                       PortSpec("driver_command", 2))
+        self.outputs = (PortSpec("clutch_command", 2, "normal force clutch 1, clutch 2 [N]"),
+                        PortSpec("gear_command", 2, "gear on the odd and even shafts"),
+                        PortSpec("throttle_command", 1, "throttle 0..1"))
+
+    def initial_state(self) -> UnitState:
+        return UnitState(np.zeros(0), {"controller": make_controller(self.cfg, self.init)})
+
+    def initial_outputs(self, state: UnitState):
+        return {"clutch_command": np.array(self.f0, float), "gear_command": np.array(self.init.gears, float),
+                "throttle_command": np.array([self.init.throttle])}
+
+    def step(self, state: UnitState, inputs):
+        n = state.tick
+        c = inputs["clutch_states"]
+        meas = Measurements(float(inputs["crank_state"][2]), (c[3] > 0.5, c[8] > 0.5),
+                            (float(c[11] - c[1]), float(c[11] - c[6])),
+                            float(inputs["wheel_state"][2]), float(inputs["driver_command"][1]))
+        cmd = state.discrete["controller"].update(self.t(n), meas)
+        state.tick += 1
+        return {"clutch_command": np.array(cmd.clutch_force_n, float), "gear_command": np.array(cmd.gears, float),
+                "throttle_command": np.array([cmd.throttle])}
+
+
+class DriverUnit(_Base):
+    """Scenario driver: pedal position from the scenario profile."""
+
+    name = "driver"
+
+    def __init__(self, cfg: Config, plant: Plant | None = None):
+        super().__init__(cfg, plant)
+        self.inputs = ()
+        self.outputs = (PortSpec("driver_command", 2, "t [s], pedal 0..1"),)
+        self.pedal = make_driver(cfg)
+
+    def initial_state(self) -> UnitState:
+        return UnitState(np.zeros(0))
+
+    def initial_outputs(self, state: UnitState):
+        return {"driver_command": np.array([0.0, self.pedal(0.0)])}
+
+    def step(self, state: UnitState, inputs):
+        n = state.tick
+        state.tick += 1
+        return {"driver_command": np.array([self.t(n), self.pedal(self.t(n))])}
+
+
+UNIT_CLASSES = {c.name: c for c in (EngineUnit, DrivelineUnit, MountVehicleUnit, ShiftControllerUnit, DriverUnit)}
+
+
+def build_units(cfg: Config, names=None) -> dict:
+    """Instantiate the units (all, or those in ``names``) sharing one Plant."""
+    plant = Plant(cfg)
+    names = list(UNIT_CLASSES) if names is None else list(names)
+    for n in names:
+        if n not in UNIT_CLASSES:
+            raise KeyError(f"unknown unit '{n}' (known: {', '.join(UNIT_CLASSES)})")
+    return {n: UNIT_CLASSES[n](cfg, plant) for n in names}
+
+
+def n_ticks(cfg: Config) -> int:
+    """Ticks a run takes: duration / H, plus one so the lagging mount unit reaches the end."""
+    return int(round(cfg.scenario.duration_s / cfg.cosim.h_comm_s)) + 1

@@ -1,0 +1,256 @@
+"""Load ``config/vehicle.yaml`` and a scenario YAML into a frozen :class:`Config`.
+
+Every value is type-checked against the dataclass field it fills; unknown or misspelled keys,
+wrong types and non-physical values raise :class:`ConfigError` with a one-line message that
+names the key and the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import typing
+from pathlib import Path
+
+import yaml
+
+from . import schema
+from .schema import Config
+
+VEHICLE_SECTIONS = ("engine", "driveline", "clutch", "gears", "mount", "vehicle", "solver", "cosim")
+SCENARIO_SECTIONS = ("initial", "controller", "driver")
+
+
+class ConfigError(ValueError):
+    """A configuration problem; ``str(err)`` is a one-line message naming the key."""
+
+
+def config_dir() -> Path:
+    """Directory holding ``vehicle.yaml`` and ``scenarios/`` (source tree or installed share)."""
+    here = Path(__file__).resolve().parents[2] / "config"
+    if (here / "vehicle.yaml").is_file():
+        return here
+    shared = Path(sys.prefix) / "share" / "dct_mount_sim" / "config"
+    if (shared / "vehicle.yaml").is_file():
+        return shared
+    raise ConfigError(f"config: cannot find vehicle.yaml in {here} or {shared}")
+
+
+def available_scenarios() -> list[str]:
+    return sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
+
+
+def _read_yaml(path: Path, what: str) -> dict:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{what}: file not found: {path}") from None
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        where = f" line {line + 1}" if line is not None else ""
+        raise ConfigError(f"{what}: invalid YAML in {path}{where}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{what}: {path} must hold a mapping")
+    return data
+
+
+def _strip_sources(node, prefix: str, sources: list):
+    """Turn ``{value: v, source: s}`` leaves into ``v`` (recording the sources)."""
+    if isinstance(node, dict):
+        if "value" in node and set(node) <= {"value", "source"}:
+            sources.append((prefix, str(node.get("source", ""))))
+            return node["value"]
+        return {k: _strip_sources(v, f"{prefix}.{k}" if prefix else k, sources) for k, v in node.items()}
+    return node
+
+
+def _convert(value, tp, key: str):
+    """Convert a YAML value to the annotated type ``tp`` or raise ConfigError."""
+    origin = typing.get_origin(tp)
+    if tp is float:
+        if isinstance(value, str):  # PyYAML reads '2.0e8' (no exponent sign) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                raise ConfigError(f"{key}: expected a number, got {value!r}") from None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise ConfigError(f"{key}: must be finite, got {value!r}")
+        return v
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return int(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
+        if len(args) != len(value):
+            raise ConfigError(f"{key}: expected {len(args)} items, got {len(value)}")
+        return tuple(_convert(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, key)
+    raise ConfigError(f"{key}: unsupported type {tp}")  # pragma: no cover
+
+
+def _build(cls, data, key: str):
+    if not isinstance(data, dict):
+        raise ConfigError(f"{key}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls, vars(schema))
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        near = _closest(unknown[0], list(fields))
+        hint = f" (did you mean '{near}'?)" if near else ""
+        raise ConfigError(f"{key}.{unknown[0]}: unknown key{hint}")
+    kwargs = {}
+    for name, f in fields.items():
+        sub = f"{key}.{name}" if key else name
+        if name in data:
+            kwargs[name] = _convert(data[name], hints[name], sub)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(f"{sub}: missing key")
+    return cls(**kwargs)
+
+
+def _closest(word: str, choices: list[str]) -> str | None:
+    import difflib
+
+    m = difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
+    return m[0] if m else None
+
+
+def _set_path(tree: dict, path: list[str], value, full: str):
+    node = tree
+    for i, part in enumerate(path[:-1]):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(f"{full}: unknown key '{'.'.join(path[: i + 1])}'")
+        node = node[part]
+    if not isinstance(node, dict):
+        raise ConfigError(f"{full}: '{'.'.join(path[:-1])}' is not a section")
+    node[path[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """Split ``KEY=VALUE`` (VALUE parsed as YAML) or raise ConfigError."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text}: expected KEY=VALUE")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key:
+        raise ConfigError(f"--set {text}: empty key")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        raise ConfigError(f"--set {key}: cannot parse value {raw!r}") from None
+    if value is None:
+        raise ConfigError(f"--set {key}: empty value")
+    return key, value
+
+
+def resolve_scenario_path(scenario: str) -> Path:
+    p = Path(scenario)
+    if p.suffix in (".yaml", ".yml"):
+        if not p.is_file():
+            raise ConfigError(f"scenario: file not found: {scenario}")
+        return p
+    cand = config_dir() / "scenarios" / f"{scenario}.yaml"
+    if not cand.is_file():
+        raise ConfigError(f"scenario: unknown scenario '{scenario}' (available: {', '.join(available_scenarios())})")
+    return cand
+
+
+def load_config(scenario: str, overrides=(), no_mount: bool = False, vehicle_path: str | None = None) -> Config:
+    """Load the vehicle parameters and a scenario, apply ``--set`` overrides, validate.
+
+    Parameters
+    ----------
+    scenario : str
+        Scenario name (``start``, ``shift``, ``tip_in_out``) or a path to a scenario YAML.
+    overrides : iterable of str
+        ``KEY=VALUE`` strings. Vehicle keys are ``section.key`` (``mount.stiffness_scale=3``,
+        ``mount.left.damping_n_s_per_m=[400,600,500]``, ``solver.step_s=2e-5``); scenario keys
+        are ``scenario.duration_s``, ``initial.*``, ``controller.*``, ``driver.pedal`` and
+        ``events.NAME=[t0, t1]``.
+    no_mount : bool
+        Rigid-mount variant (powertrain fixed to the body).
+    vehicle_path : str, optional
+        Alternative vehicle YAML.
+    """
+    sources: list = []
+    vpath = Path(vehicle_path) if vehicle_path else config_dir() / "vehicle.yaml"
+    vehicle = _strip_sources(_read_yaml(vpath, "vehicle_config"), "", sources)
+    spath = resolve_scenario_path(scenario)
+    scen = _read_yaml(spath, f"scenario {spath.stem}")
+    for o in overrides:
+        key, value = parse_override(o)
+        parts = key.split(".")
+        if parts[0] in VEHICLE_SECTIONS:
+            if len(parts) < 2:
+                raise ConfigError(f"{key}: give section.key")
+            _set_path(vehicle, parts, value, key)
+            # a user-given override must name an existing key (catch misspellings early)
+            node = vehicle
+            for part in parts[:-1]:
+                node = node[part]
+        elif parts[0] == "scenario" and len(parts) == 2:
+            scen[parts[1]] = value
+        elif parts[0] in SCENARIO_SECTIONS and len(parts) == 2:
+            scen.setdefault(parts[0], {})[parts[1]] = value
+        elif parts[0] == "events" and len(parts) == 2:
+            scen.setdefault("events", {})[parts[1]] = value
+        else:
+            near = _closest(parts[0], list(VEHICLE_SECTIONS + SCENARIO_SECTIONS + ("scenario", "events")))
+            hint = f" (did you mean '{near}'?)" if near else ""
+            raise ConfigError(f"{key}: unknown key{hint}")
+    unknown = sorted(set(vehicle) - set(VEHICLE_SECTIONS))
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown section in vehicle config")
+    sections = {name: _build(getattr(schema, cls), vehicle.get(name), name) for name, cls in (
+        ("engine", "EngineParams"), ("driveline", "DrivelineParams"), ("clutch", "ClutchParams"),
+        ("gears", "GearParams"), ("mount", "MountParams"), ("vehicle", "VehicleParams"),
+        ("solver", "SolverParams"), ("cosim", "CosimParams"))}
+    scenario_obj = _build_scenario(scen, spath.stem)
+    cfg = Config(**sections, scenario=scenario_obj, mount_mode="rigid" if no_mount else "6dof",
+                 sources=tuple(sources))
+    from .validate import validate
+
+    validate(cfg)
+    return cfg
+
+
+def _build_scenario(data: dict, stem: str) -> schema.Scenario:
+    allowed = {"name", "duration_s", "initial", "controller", "driver", "events"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"scenario.{unknown[0]}: unknown key")
+    for req in ("duration_s", "initial"):
+        if req not in data:
+            raise ConfigError(f"scenario.{req}: missing key")
+    events = []
+    for name, win in (data.get("events") or {}).items():
+        w = _convert(win, tuple[float, float], f"events.{name}")
+        if not w[1] > w[0]:
+            raise ConfigError(f"events.{name}: end must be after start, got {list(w)}")
+        events.append((str(name), w[0], w[1]))
+    duration = _convert(data["duration_s"], float, "scenario.duration_s")
+    # a shortened run keeps the windows it reaches, clipped to its end
+    events = [(n, t0, min(t1, duration)) for n, t0, t1 in events if t0 < duration - 1e-9]
+    return schema.Scenario(
+        name=str(data.get("name", stem)),
+        duration_s=_convert(data["duration_s"], float, "scenario.duration_s"),
+        initial=_build(schema.InitialCondition, data["initial"], "initial"),
+        controller=_build(schema.ControllerParams, data.get("controller") or {}, "controller"),
+        driver=_build(schema.DriverParams, data.get("driver") or {}, "driver"),
+        events=tuple(events),
+    )

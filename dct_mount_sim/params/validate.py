@@ -1,0 +1,122 @@
+"""Physical-plausibility checks of a loaded Config (one-line ConfigError per problem)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from .loader import ConfigError
+
+
+def _positive(section, obj, names=None):
+    for f in dataclasses.fields(obj):
+        if names is not None and f.name not in names:
+            continue
+        v = getattr(obj, f.name)
+        vals = v if isinstance(v, tuple) else (v,)
+        for x in vals:
+            if isinstance(x, (int, float)) and not x > 0:
+                raise ConfigError(f"{section}.{f.name}: must be > 0, got {v}")
+
+
+def validate(cfg) -> None:
+    d = cfg.driveline
+    _positive("driveline", d, [f.name for f in dataclasses.fields(d)
+                               if f.name.startswith(("inertia_", "k"))])
+    for name in ("c10_n_m_s_per_rad", "shaft_damping_ratio", "dmf_damping_n_m_s_per_rad"):
+        if getattr(d, name) < 0:
+            raise ConfigError(f"driveline.{name}: must be >= 0, got {getattr(d, name)}")
+    if len(d.dmf_stage_stiffness_n_m_per_rad) != len(d.dmf_stage_angles_rad) + 1:
+        raise ConfigError("driveline.dmf_stage_stiffness_n_m_per_rad: needs one more entry than dmf_stage_angles_rad")
+    if list(d.dmf_stage_angles_rad) != sorted(d.dmf_stage_angles_rad) or min(d.dmf_stage_angles_rad) <= 0:
+        raise ConfigError("driveline.dmf_stage_angles_rad: must be positive and increasing")
+    _positive("driveline", d, ["dmf_stage_stiffness_n_m_per_rad"])
+    c = cfg.clutch
+    _positive("clutch", c)
+    if c.outer_radius_m <= c.inner_radius_m:
+        raise ConfigError("clutch.outer_radius_m: must exceed clutch.inner_radius_m")
+    if c.mu_static < c.mu_kinetic:
+        raise ConfigError("clutch.mu_static: must be >= clutch.mu_kinetic (static above kinetic)")
+    g = cfg.gears
+    _positive("gears", g, [f.name for f in dataclasses.fields(g) if f.name != "helical_overlap_ratio"])
+    if g.helical_overlap_ratio < 0:
+        raise ConfigError(f"gears.helical_overlap_ratio: must be >= 0, got {g.helical_overlap_ratio}")
+    if len(g.ratios) != 7 or len(g.pinion_teeth) != 7:
+        raise ConfigError("gears.ratios: 7 forward gears expected (and 7 pinion_teeth)")
+    if len(g.final_drive_pinion_teeth) != 2:
+        raise ConfigError("gears.final_drive_pinion_teeth: two entries expected")
+    if not 1.0 < g.contact_ratio < 2.0:
+        raise ConfigError(f"gears.contact_ratio: must be between 1 and 2, got {g.contact_ratio}")
+    e = cfg.engine
+    _positive("engine", e, ["idle_speed_rpm", "reciprocating_mass_kg", "crank_radius_m"])
+    if not 0 < e.rod_ratio < 0.5:
+        raise ConfigError(f"engine.rod_ratio: must be in (0, 0.5), got {e.rod_ratio}")
+    if not (len(e.harmonic_orders) == len(e.harmonic_amplitudes) == len(e.harmonic_phases_rad)):
+        raise ConfigError("engine.harmonic_amplitudes: must match harmonic_orders and harmonic_phases_rad")
+    nt, ns = len(e.map_throttle), len(e.map_speed_rpm)
+    if len(e.map_torque_n_m) != nt or any(len(r) != ns for r in e.map_torque_n_m):
+        raise ConfigError(f"engine.map_torque_n_m: must be {nt} rows x {ns} columns")
+    for arr, nm in ((e.map_throttle, "map_throttle"), (e.map_speed_rpm, "map_speed_rpm")):
+        if any(b <= a for a, b in zip(arr, arr[1:], strict=False)):
+            raise ConfigError(f"engine.{nm}: must be strictly increasing")
+    m = cfg.mount
+    _positive("mount", m, ["mass_kg", "inertia_xx_kg_m2", "inertia_yy_kg_m2", "inertia_zz_kg_m2",
+                           "stiffness_scale", "damping_scale"])
+    if m.crank_axis not in ("x", "y"):
+        raise ConfigError(f"mount.crank_axis: must be 'x' or 'y', got '{m.crank_axis}'")
+    for name in ("left", "right", "rear"):
+        mp = getattr(m, name)
+        for fld in ("position_m", "orientation_rad", "stiffness_n_per_m", "damping_n_s_per_m"):
+            if len(getattr(mp, fld)) != 3:
+                raise ConfigError(f"mount.{name}.{fld}: three values expected")
+        if min(mp.stiffness_n_per_m) <= 0:
+            raise ConfigError(f"mount.{name}.stiffness_n_per_m: must be > 0, got {list(mp.stiffness_n_per_m)}")
+        if min(mp.damping_n_s_per_m) < 0:
+            raise ConfigError(f"mount.{name}.damping_n_s_per_m: must be >= 0, got {list(mp.damping_n_s_per_m)}")
+    import numpy as np
+
+    from ..physics.mounts import mass_matrix
+
+    if np.min(np.linalg.eigvalsh(mass_matrix(cfg)[3:, 3:])) <= 0:
+        raise ConfigError("mount.inertia_*: the inertia tensor is not positive definite")
+    v = cfg.vehicle
+    _positive("vehicle", v, ["body_mass_kg", "wheel_radius_m", "wheel_inertia_kg_m2", "frontal_area_m2",
+                             "air_density_kg_per_m3", "rolling_smoothing_speed_m_per_s", "gravity_m_per_s2"])
+    s, co = cfg.solver, cfg.cosim
+    _positive("solver", s)
+    _positive("cosim", co)
+    # explicit RK4 stability: h * omega_max must stay below ~2.8
+    from ..plant import Plant
+
+    w_max = Plant(cfg).highest_frequency_rad_s()
+    limit = 2.5 / w_max
+    if s.step_s > limit:
+        raise ConfigError(f"solver.step_s: {s.step_s:g} s is larger than stable for RK4 (limit {limit:.3g} s, "
+                          f"fastest driveline mode {w_max / 6.283185307:.0f} Hz)")
+    n_sub = co.h_comm_s / s.step_s
+    if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
+        raise ConfigError(f"solver.step_s: must divide cosim.h_comm_s ({co.h_comm_s}) into whole steps, "
+                          f"got {s.step_s}")
+    if co.waveform_samples < 2 or round(n_sub) % (co.waveform_samples - 1) != 0:
+        raise ConfigError(f"cosim.waveform_samples: waveform_samples - 1 must divide the {round(n_sub)} "
+                          f"sub-steps per communication step, got {co.waveform_samples}")
+    sc = cfg.scenario
+    if not sc.duration_s > 0:
+        raise ConfigError(f"scenario.duration_s: must be > 0, got {sc.duration_s}")
+    for name, t0, _t1 in sc.events:
+        if t0 < 0:
+            raise ConfigError(f"events.{name}: window starts before 0 s")
+    ic = sc.initial
+    if ic.kind not in ("rest", "steady"):
+        raise ConfigError(f"initial.kind: expected 'rest' or 'steady', got '{ic.kind}'")
+    from ..physics.gears import EVEN_GEARS, ODD_GEARS
+
+    if ic.odd_gear not in ODD_GEARS:
+        raise ConfigError(f"initial.odd_gear: must be one of {ODD_GEARS}, got {ic.odd_gear}")
+    if ic.even_gear not in EVEN_GEARS:
+        raise ConfigError(f"initial.even_gear: must be one of {EVEN_GEARS}, got {ic.even_gear}")
+    if ic.kind == "steady" and ic.active_clutch not in (1, 2):
+        raise ConfigError(f"initial.active_clutch: must be 1 or 2 for a steady start, got {ic.active_clutch}")
+    ct = sc.controller
+    for f in dataclasses.fields(ct):
+        if f.name.endswith("_force_n") and getattr(ct, f.name) < 0:
+            raise ConfigError(f"controller.{f.name}: must be >= 0, got {getattr(ct, f.name)}")

@@ -1,0 +1,275 @@
+"""The DCT torsional chain, paper eqs. (18)-(32) and the half shaft of eq. (32)-(33).
+
+Degrees of freedom (unfolded angles: every rotor's positive direction is the one in which
+it turns when the vehicle drives forward; ``ROTOR_SIGN`` gives the physical direction about
+the crank axis, -1 after one gear mesh):
+
+====  ==================  =========================================
+idx   name                coupling
+====  ==================  =========================================
+0     crank               T_e; k1 to 1
+1     dmf_primary         DMF spring + damper to 2
+2     dmf_secondary       k3 to 3
+3     clutch_drum         clutch 1 to 4, clutch 2 to 8
+4     clutch1_disc        k4 to 5
+5     input_gear1         mesh (odd gear) to 6
+6     countershaft1       k6 to 7
+7     fd_pinion1          final-drive mesh 1 to 12
+8     clutch2_disc        k5 to 9
+9     input_gear2         mesh (even gear) to 10
+10    countershaft2       k7 to 11
+11    fd_pinion2          final-drive mesh 2 to 12
+12    ring_gear           k8 to 13
+13    differential        k9 to 14
+14    hub                 half shaft k10, c10 to the wheel
+====  ==================  =========================================
+
+Housing reaction: the rotors' angular momentum about the crank axis is
+``H = sum_j s_j I_j omega_j``; everything that acts on the rotors except the half shaft
+comes from the powertrain housing, so the moment the rotors put on the housing is
+``M_h = -dH/dt - T_hs``. In steady driving ``M_h = -T_hs`` (the mounts carry the half-shaft
+torque); engine torque fluctuation reaches the housing through ``I_e d(omega_e)/dt``.
+This replaces eq. (17), which is the gearbox-only form (see docs/model.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..params import Config
+from .clutch import friction_radius, slip_torque, static_capacity
+from .dmf import dmf_spring_torque
+from .gears import G_A0, G_C, G_ENGAGED, G_GAMMA, G_KMEAN, G_R1, G_R2, G_Z, build_gear_table, mesh_stiffness
+
+N_ROTORS = 15
+ROTOR_NAMES = (
+    "crank", "dmf_primary", "dmf_secondary", "clutch_drum", "clutch1_disc", "input_gear1",
+    "countershaft1", "fd_pinion1", "clutch2_disc", "input_gear2", "countershaft2", "fd_pinion2",
+    "ring_gear", "differential", "hub",
+)
+ROTOR_SIGN = np.array([1, 1, 1, 1, 1, 1, -1, -1, 1, 1, -1, -1, 1, 1, 1], dtype=np.float64)
+DRUM, DISC1, DISC2, PINION1, COUNTER1, FDP1, PINION2, COUNTER2, FDP2, RING, HUB = 3, 4, 8, 5, 6, 7, 9, 10, 11, 12, 14
+DISC = (DISC1, DISC2)
+PINION = (PINION1, PINION2)
+COUNTER = (COUNTER1, COUNTER2)
+
+# packed scalar parameters
+D_K10, D_C10, D_DMF_C, D_CL_N, D_CL_R, D_MU_S, D_MU_K, D_STRIBECK, D_LOCK_TOL = range(9)
+N_DP = 9
+
+# mode vector: locked flags, friction directions, previous slips
+M_LOCK1, M_LOCK2, M_DIR1, M_DIR2, M_SLIP1, M_SLIP2 = range(6)
+N_MODE = 6
+
+
+class DrivelineData:
+    """Packed, immutable arrays the kernels need (built once per config)."""
+
+    def __init__(self, cfg: Config):
+        d = cfg.driveline
+        self.inertia = np.array([
+            d.inertia_crank_kg_m2, d.inertia_dmf_primary_kg_m2, d.inertia_dmf_secondary_kg_m2,
+            d.inertia_clutch_drum_kg_m2, d.inertia_clutch1_disc_kg_m2, d.inertia_input_gear1_kg_m2,
+            d.inertia_countershaft1_kg_m2, d.inertia_fd_pinion1_kg_m2, d.inertia_clutch2_disc_kg_m2,
+            d.inertia_input_gear2_kg_m2, d.inertia_countershaft2_kg_m2, d.inertia_fd_pinion2_kg_m2,
+            d.inertia_ring_gear_kg_m2, d.inertia_differential_kg_m2, d.inertia_hub_kg_m2,
+        ])
+        pairs = ((0, 1, d.k1_n_m_per_rad), (2, 3, d.k3_n_m_per_rad), (4, 5, d.k4_n_m_per_rad),
+                 (6, 7, d.k6_n_m_per_rad), (8, 9, d.k5_n_m_per_rad), (10, 11, d.k7_n_m_per_rad),
+                 (12, 13, d.k8_n_m_per_rad), (13, 14, d.k9_n_m_per_rad))
+        self.springs = np.zeros((len(pairs), 4))
+        for n, (i, j, k) in enumerate(pairs):
+            ieq = self.inertia[i] * self.inertia[j] / (self.inertia[i] + self.inertia[j])
+            self.springs[n] = (i, j, k, 2.0 * d.shaft_damping_ratio * math.sqrt(k * ieq))
+        self.stage_angles = np.asarray(d.dmf_stage_angles_rad, float)
+        self.stage_stiffness = np.asarray(d.dmf_stage_stiffness_n_m_per_rad, float)
+        c = cfg.clutch
+        self.dp = np.zeros(N_DP)
+        self.dp[D_K10] = d.k10_n_m_per_rad
+        self.dp[D_C10] = d.c10_n_m_s_per_rad
+        self.dp[D_DMF_C] = d.dmf_damping_n_m_s_per_rad
+        self.dp[D_CL_N] = c.friction_surfaces
+        self.dp[D_CL_R] = friction_radius(c.inner_radius_m, c.outer_radius_m)
+        self.dp[D_MU_S] = c.mu_static
+        self.dp[D_MU_K] = c.mu_kinetic
+        self.dp[D_STRIBECK] = c.stribeck_speed_rad_per_s
+        self.dp[D_LOCK_TOL] = c.lock_slip_tolerance_rad_per_s
+        self.gear_table, self.fd_table = build_gear_table(cfg, self.inertia)
+        self.sign = ROTOR_SIGN.copy()
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mesh(i, j, row, th, om, tau):
+    if row[G_ENGAGED] == 0.0:
+        return 0.0
+    r1 = row[G_R1]
+    r2 = row[G_R2]
+    k = mesh_stiffness(th[i], row[G_Z], row[G_KMEAN], row[G_GAMMA], row[G_A0:])
+    f = k * (r1 * th[i] - r2 * th[j]) + row[G_C] * (r1 * om[i] - r2 * om[j])
+    tau[i] -= r1 * f
+    tau[j] += r2 * f
+    return f
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a, st_k, gt, fd, tau):
+    """Fill ``tau`` (15,) with every torque on the rotors except the clutch torques [N m].
+
+    Returns the half-shaft torque [N m] (hub -> wheel, positive when driving).
+    """
+    for n in range(N_ROTORS):
+        tau[n] = 0.0
+    tau[0] += t_engine
+    for n in range(springs.shape[0]):
+        i = int(springs[n, 0])
+        j = int(springs[n, 1])
+        t = springs[n, 2] * (th[i] - th[j]) + springs[n, 3] * (om[i] - om[j])
+        tau[i] -= t
+        tau[j] += t
+    t = dmf_spring_torque(th[1] - th[2], st_a, st_k) + dp[D_DMF_C] * (om[1] - om[2])
+    tau[1] -= t
+    tau[2] += t
+    _mesh(5, 6, gt[0, slot1], th, om, tau)
+    _mesh(9, 10, gt[1, slot2], th, om, tau)
+    _mesh(7, 12, fd[0], th, om, tau)
+    _mesh(11, 12, fd[1], th, om, tau)
+    t_hs = dp[D_K10] * (th[14] - th_w) + dp[D_C10] * (om[14] - om_w)
+    tau[14] -= t_hs
+    return t_hs
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def clutch_torques(om, tau, fn1, fn2, mode, inertia, dp):
+    """Clutch torques (drum -> disc) [N m] for the current modes (eqs. (4), (6))."""
+    idr = inertia[3]
+    i1 = inertia[4]
+    i2 = inertia[8]
+    nsurf = dp[D_CL_N]
+    rad = dp[D_CL_R]
+    l1 = mode[M_LOCK1] > 0.5
+    l2 = mode[M_LOCK2] > 0.5
+    t1 = 0.0
+    t2 = 0.0
+    if not l1:
+        t1 = slip_torque(om[3] - om[4], mode[M_DIR1], fn1, nsurf, rad, dp[D_MU_S], dp[D_MU_K],
+                         dp[D_STRIBECK], dp[D_LOCK_TOL])
+    if not l2:
+        t2 = slip_torque(om[3] - om[8], mode[M_DIR2], fn2, nsurf, rad, dp[D_MU_S], dp[D_MU_K],
+                         dp[D_STRIBECK], dp[D_LOCK_TOL])
+    if l1 and l2:
+        a11 = 1.0 / idr + 1.0 / i1
+        a12 = 1.0 / idr
+        a22 = 1.0 / idr + 1.0 / i2
+        b1 = tau[3] / idr - tau[4] / i1
+        b2 = tau[3] / idr - tau[8] / i2
+        det = a11 * a22 - a12 * a12
+        t1 = (b1 * a22 - a12 * b2) / det
+        t2 = (a11 * b2 - a12 * b1) / det
+    elif l1:
+        t1 = (i1 * (tau[3] - t2) - idr * tau[4]) / (idr + i1)
+    elif l2:
+        t2 = (i2 * (tau[3] - t1) - idr * tau[8]) / (idr + i2)
+    return t1, t2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def driveline_accel(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mode,
+                    dp, springs, st_a, st_k, inertia, sign, gt, fd, tau, alpha):
+    """Rotor accelerations ``alpha`` (15,) [rad/s^2] and the port quantities.
+
+    Returns
+    -------
+    t_hs : float
+        Half-shaft torque [N m].
+    m_h : float
+        Moment of the rotors on the powertrain housing about the crank axis [N m].
+    t_c1, t_c2 : float
+        Clutch torques [N m].
+    """
+    t_hs = rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a, st_k, gt, fd, tau)
+    t1, t2 = clutch_torques(om, tau, fn1, fn2, mode, inertia, dp)
+    tau[3] -= t1 + t2
+    tau[4] += t1
+    tau[8] += t2
+    dh = 0.0
+    for n in range(N_ROTORS):
+        alpha[n] = tau[n] / inertia[n]
+        dh += sign[n] * tau[n]
+    # locked clutches: drum and disc share one acceleration (already equal by construction)
+    return t_hs, -dh - t_hs, t1, t2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def update_clutch_modes(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mode,
+                        dp, springs, st_a, st_k, inertia, gt, fd, tau):
+    """Lock / unlock the clutches after a step (hybrid transitions). Modifies ``mode``, ``om``.
+
+    * slipping -> locked when the slip crossed zero (or is below tolerance) and the torque
+      needed to stay locked is within the static capacity; drum and disc speeds are merged
+      conserving angular momentum.
+    * locked -> slipping when the needed torque exceeds the static capacity; the friction
+      direction is that of the needed torque, so the transmitted torque is continuous.
+    """
+    rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a, st_k, gt, fd, tau)
+    fns = (fn1, fn2)
+    for c in range(2):
+        disc = 4 if c == 0 else 8
+        lk = M_LOCK1 + c
+        dr = M_DIR1 + c
+        ps = M_SLIP1 + c
+        cap = static_capacity(fns[c], dp[D_CL_N], dp[D_CL_R], dp[D_MU_S])
+        slip = om[3] - om[disc]
+        if mode[lk] > 0.5:
+            t1, t2 = clutch_torques(om, tau, fn1, fn2, mode, inertia, dp)
+            tc = t1 if c == 0 else t2
+            if abs(tc) > cap * (1.0 + 1e-12):
+                mode[lk] = 0.0
+                mode[dr] = 1.0 if tc >= 0.0 else -1.0
+        else:
+            crossed = slip * mode[ps] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]
+            if cap > 0.0 and crossed:
+                mode[lk] = 1.0
+                t1, t2 = clutch_torques(om, tau, fn1, fn2, mode, inertia, dp)
+                tc = t1 if c == 0 else t2
+                if abs(tc) <= cap:
+                    other = 8 if c == 0 else 4
+                    other_locked = mode[M_LOCK1 + 1 - c] > 0.5
+                    h = inertia[3] * om[3] + inertia[disc] * om[disc]
+                    itot = inertia[3] + inertia[disc]
+                    if other_locked:
+                        h += inertia[other] * om[other]
+                        itot += inertia[other]
+                    w = h / itot
+                    om[3] = w
+                    om[disc] = w
+                    if other_locked:
+                        om[other] = w
+                else:
+                    mode[lk] = 0.0
+            if mode[lk] < 0.5 and abs(slip) > dp[D_LOCK_TOL]:
+                mode[dr] = 1.0 if slip > 0.0 else -1.0
+        mode[ps] = om[3] - om[disc]
+
+
+def apply_gear_change(th, om, path, old_slot, new_slot, gear_table):
+    """Preselect a gear on an open path with an ideal synchroniser (in place).
+
+    The free side (clutch disc and input gear of ``path``) is turned so that the mesh
+    deflection and the disc-gear shaft twist are unchanged and its speed matches the new
+    ratio: no torque step reaches the rest of the chain.
+    """
+    new = gear_table[path, new_slot]
+    if new[G_ENGAGED] == 0.0:
+        return
+    old = gear_table[path, old_slot]
+    g, d, c = PINION[path], COUNTER[path], DISC[path]
+    delta = old[G_R1] * th[g] - old[G_R2] * th[d] if old[G_ENGAGED] else 0.0
+    twist = th[c] - th[g]
+    rel_w = om[c] - om[g]
+    th[g] = (delta + new[G_R2] * th[d]) / new[G_R1]
+    om[g] = new[G_R2] * om[d] / new[G_R1]
+    th[c] = th[g] + twist
+    om[c] = om[g] + rel_w

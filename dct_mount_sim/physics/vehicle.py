@@ -1,0 +1,149 @@
+"""Vehicle body and the powertrain on its mounts: paper eqs. (16) and (33)-(39).
+
+States ``x_m = (q (6), dq/dt (6), X_v, V_v)``: powertrain displacement relative to the body
+(from static equilibrium), body position and speed. The wheels roll without slip
+(``theta_w = X_v / r_w``), so the wheels' inertia adds ``I_w / r_w^2`` to the body mass.
+
+Body:        ``m_v' a_v = T_hs / r_w - F_load - F_mount,x``  (eq. (16), F_mount on the powertrain)
+Powertrain:  ``M (ddq + a_v e_x) = W_mount + W_ext``         (eqs. (34)-(39))
+``W_mount = -K q - C dq/dt``; ``W_ext`` = housing moment along the crank axis plus the engine's
+shaking force along the cylinder axis acting at the paper's arm ``A`` along the crank axis.
+
+Rigid variant (``mount_mode == "rigid"``): ``q == 0``, ``(m_v' + m_p) a_v = T_hs / r_w - F_load``;
+the mount forces reported are the ones that hold the powertrain, distributed by stiffness.
+Jerk is ``d a_v / dt`` computed analytically from the state derivative.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..params import Config
+from .mounts import assemble, crank_axis_vector
+
+V_MBODY, V_MPT, V_RW, V_DRAG, V_ROLL, V_VEPS, V_GRADE, V_RIGID = range(8)
+N_VP = 8
+N_MOUNT_STATES = 14
+
+
+class MountVehicleData:
+    """Packed arrays of the powertrain-on-mounts and body subsystem."""
+
+    def __init__(self, cfg: Config):
+        v = cfg.vehicle
+        mats = assemble(cfg)
+        self.mass = mats.mass
+        self.minv = np.linalg.inv(mats.mass)
+        self.stiffness = mats.stiffness
+        self.damping = mats.damping
+        self.kinv = np.linalg.inv(mats.stiffness)
+        self.point_stiffness = mats.point_stiffness
+        self.point_damping = mats.point_damping
+        self.positions = mats.positions
+        e = cfg.engine
+        self.e_crank = crank_axis_vector(cfg)
+        # cylinder axis: vertical, tilted about the crank axis by the installation angle
+        tilt = e.cylinder_axis_tilt_rad
+        up = np.array([0.0, 0.0, 1.0])
+        fwd = np.cross(self.e_crank, up)
+        self.e_cyl = math.cos(tilt) * up + math.sin(tilt) * fwd
+        self.arm = e.shaking_force_arm_m * self.e_crank
+        m_tot = v.body_mass_kg + cfg.mount.mass_kg
+        self.vp = np.zeros(N_VP)
+        self.vp[V_MBODY] = v.body_mass_kg + v.wheel_inertia_kg_m2 / v.wheel_radius_m**2
+        self.vp[V_MPT] = cfg.mount.mass_kg
+        self.vp[V_RW] = v.wheel_radius_m
+        self.vp[V_DRAG] = 0.5 * v.air_density_kg_per_m3 * v.drag_coefficient * v.frontal_area_m2
+        self.vp[V_ROLL] = v.rolling_resistance * m_tot * v.gravity_m_per_s2 * math.cos(v.grade_rad)
+        self.vp[V_VEPS] = v.rolling_smoothing_speed_m_per_s
+        self.vp[V_GRADE] = m_tot * v.gravity_m_per_s2 * math.sin(v.grade_rad)
+        self.vp[V_RIGID] = 1.0 if cfg.mount_mode == "rigid" else 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def road_load(v, vp):
+    """Drag + rolling resistance + grade [N] and its derivative with respect to speed [N s/m]."""
+    th = np.tanh(v / vp[V_VEPS])
+    f = vp[V_DRAG] * v * abs(v) + vp[V_ROLL] * th + vp[V_GRADE]
+    df = 2.0 * vp[V_DRAG] * abs(v) + vp[V_ROLL] * (1.0 - th * th) / vp[V_VEPS]
+    return f, df
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w):
+    """Wrench (6,) on the powertrain from the housing moment [N m] and shaking force [N]."""
+    for k in range(3):
+        w[k] = f_shake * e_cyl[k]
+    w[3] = arm[1] * w[2] - arm[2] * w[1] + m_h * e_crank[0]
+    w[4] = arm[2] * w[0] - arm[0] * w[2] + m_h * e_crank[1]
+    w[5] = arm[0] * w[1] - arm[1] * w[0] + m_h * e_crank[2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def mount_vehicle_deriv(xm, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dxm):
+    """Derivative ``dxm`` (14,) of the mount/body states; returns the body acceleration [m/s^2]."""
+    v = xm[13]
+    f_load, _ = road_load(v, vp)
+    dxm[12] = v
+    if vp[V_RIGID] > 0.5:
+        a_v = (t_hs / vp[V_RW] - f_load) / (vp[V_MBODY] + vp[V_MPT])
+        for k in range(12):
+            dxm[k] = 0.0
+        dxm[13] = a_v
+        return a_v
+    external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w)
+    for r in range(6):
+        s = 0.0
+        for c in range(6):
+            s -= kk[r, c] * xm[c] + cc[r, c] * xm[6 + c]
+        w[r] += s
+    # w now holds W_mount + W_ext; w[0] - f_shake_x is the mount force on the powertrain in x
+    f_mount_x = w[0] - f_shake * e_cyl[0]
+    a_v = (t_hs / vp[V_RW] - f_load - f_mount_x) / vp[V_MBODY]
+    for r in range(6):
+        dxm[r] = xm[6 + r]
+        s = 0.0
+        for c in range(6):
+            s += minv[r, c] * w[c]
+        dxm[6 + r] = s
+    dxm[6] -= a_v
+    dxm[13] = a_v
+    return a_v
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def body_jerk(xm, dxm, a_v, t_hs_dot, vp, kk, cc):
+    """Body jerk ``d a_v / dt`` [m/s^3] from the state derivative and ``dT_hs/dt`` [N m/s]."""
+    _, df = road_load(xm[13], vp)
+    if vp[V_RIGID] > 0.5:
+        return (t_hs_dot / vp[V_RW] - df * a_v) / (vp[V_MBODY] + vp[V_MPT])
+    dfm = 0.0  # d/dt of the mount force on the powertrain in x: -(K dq + C ddq)_x
+    for c in range(6):
+        dfm -= kk[0, c] * dxm[c] + cc[0, c] * dxm[6 + c]
+    return (t_hs_dot / vp[V_RW] - df * a_v - dfm) / vp[V_MBODY]
+
+
+def mount_forces(xm, a_v, m_h, f_shake, data: MountVehicleData):
+    """Force of each mount on the body (3, 3) [N] and the total wrench on the body (6,).
+
+    In the rigid variant the holding wrench is distributed over the mounts quasi-statically
+    (as if the mounts deflected by ``K^-1`` of it).
+    """
+    if data.vp[V_RIGID] > 0.5:
+        w = np.zeros(6)
+        external_wrench(m_h, f_shake, data.e_crank, data.e_cyl, data.arm, w)
+        need = data.mass[:, 0] * a_v - w  # wrench the body must put on the powertrain
+        q = -data.kinv @ need
+        qd = np.zeros(6)
+    else:
+        q = xm[:6]
+        qd = xm[6:12]
+    forces = np.einsum("mij,j->mi", data.point_stiffness, q) + np.einsum("mij,j->mi", data.point_damping, qd)
+    total = np.zeros(6)
+    for i in range(3):
+        total[:3] += forces[i]
+        total[3:] += np.cross(data.positions[i], forces[i])
+    return forces, total

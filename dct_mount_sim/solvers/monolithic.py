@@ -1,0 +1,145 @@
+"""Monolithic reference solver: the whole coupled model in one RK4 loop, one process.
+
+The controller runs once per communication step ``h_comm_s`` with the same command timing
+the co-simulation has (docs/cosim.md): clutch and gear commands computed at ``t_n`` act from
+``t_{n+1}``, throttle from ``t_{n+2}``; the controller sees the wheel speed and pedal of
+``t_{n-1}``. Within a step the integrator takes ``n_sub = h_comm / step_s`` RK4 steps.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from ..control.factory import make_controller, make_driver
+from ..control.shift_controller import Commands, Measurements
+from ..params import Config
+from ..physics.driveline import M_LOCK1, M_LOCK2, apply_gear_change
+from ..physics.gears import gear_slot
+from ..physics.steady import initial_state
+from ..physics.vehicle import mount_forces
+from ..plant import Plant
+from ..results import SimResult
+from .kernels import NX, advance_monolithic
+
+
+class SimulationError(RuntimeError):
+    """The run went non-finite; the message names the time and the subsystem."""
+
+
+def kernel_args(plant: Plant):
+    dd, mv = plant.driveline, plant.mount
+    return ((plant.engine_p, plant.map_throttle, plant.map_speed, plant.map_torque),
+            (dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness, dd.inertia, dd.sign,
+             dd.gear_table, dd.fd_table),
+            (mv.vp, mv.minv, mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl, mv.arm))
+
+
+def _nonfinite_subsystem(x):
+    bad = ~np.isfinite(x)
+    if bad[:30].any():
+        return "driveline"
+    return "mount_vehicle"
+
+
+def sample_row(t, x, mode, out, throttle, plant: Plant):
+    """One output sample (dict keyed as ``results.COLUMNS``)."""
+    xm = x[30:44]
+    forces, total = mount_forces(xm, out[0], out[2], out[6], plant.mount)
+    q = xm[:6]
+    row = {
+        "time_s": t, "vehicle_position_m": xm[12], "vehicle_speed_m_s": xm[13],
+        "vehicle_accel_m_s2": out[0], "jerk_m_s3": out[8], "engine_speed_rad_s": x[15],
+        "clutch_drum_speed_rad_s": x[18], "clutch1_disc_speed_rad_s": x[19],
+        "clutch2_disc_speed_rad_s": x[23], "clutch1_torque_n_m": out[3], "clutch2_torque_n_m": out[4],
+        "clutch1_locked": mode[M_LOCK1], "clutch2_locked": mode[M_LOCK2], "engine_torque_n_m": out[5],
+        "throttle": throttle, "half_shaft_torque_n_m": out[1], "housing_moment_n_m": out[2],
+    }
+    for i, name in enumerate(("left", "right", "rear")):
+        for k, ax in enumerate("xyz"):
+            row[f"mount_{name}_f{ax}_n"] = forces[i, k]
+    for k, ax in enumerate("xyz"):
+        row[f"mount_total_f{ax}_n"] = total[k]
+    for k, name in enumerate(("x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad")):
+        row[f"powertrain_{name}"] = q[k]
+    return row
+
+
+def run_monolithic(cfg: Config, progress=None) -> SimResult:
+    """Integrate ``cfg.scenario`` and return the sampled signals.
+
+    Parameters
+    ----------
+    cfg : Config
+    progress : callable(fraction: float) or None
+        Called about 50 times during the run.
+    """
+    from ..results import stack_rows
+
+    plant = Plant(cfg)
+    dd = plant.driveline
+    init = initial_state(cfg, dd)
+    x = np.concatenate([init.theta, init.omega, init.xm])
+    assert x.shape == (NX,)
+    mode = init.mode.copy()
+    slots = init.slots.copy()
+    ctrl = make_controller(cfg, init)
+    pedal = make_driver(cfg)
+    h_comm = cfg.cosim.h_comm_s
+    h = cfg.solver.step_s
+    n_sub = int(round(h_comm / h))
+    n_ticks = int(round(cfg.scenario.duration_s / h_comm))
+    every = max(1, int(round(1.0 / (cfg.solver.output_rate_hz * h_comm))))
+    eargs, dargs, margs = kernel_args(plant)
+    out = np.zeros(10)
+    # command pipeline (see module docstring)
+    pending_clutch = Commands((0.0, 0.0), init.gears, init.throttle)
+    applied = Commands((0.0, 0.0), init.gears, init.throttle)
+    if cfg.scenario.initial.kind == "steady":
+        f = [0.0, 0.0]
+        f[cfg.scenario.initial.active_clutch - 1] = cfg.scenario.controller.clutch_clamp_force_n
+        pending_clutch = applied = Commands(tuple(f), init.gears, init.throttle)
+    throttle_queue = [init.throttle, init.throttle]
+    prev_wheel = x[43] / cfg.vehicle.wheel_radius_m
+    prev_pedal = pedal(0.0)
+    # compile (cached) outside the timed loop
+    t_c = _time.perf_counter()
+    advance_monolithic(x.copy(), 0, h, init.throttle, 0.0, 0.0, slots[0], slots[1], mode.copy(), *eargs, *dargs,
+                       *margs, out)
+    compile_s = _time.perf_counter() - t_c
+    # initial sample (outputs at t = 0)
+    advance_monolithic(x, 0, h, init.throttle, applied.clutch_force_n[0], applied.clutch_force_n[1],
+                       slots[0], slots[1], mode, *eargs, *dargs, *margs, out)
+    rows = [sample_row(0.0, x, mode, out, init.throttle, plant)]
+    wall = 0.0
+    for n in range(n_ticks):
+        t_n = n * h_comm
+        meas = Measurements(float(x[15]), (mode[M_LOCK1] > 0.5, mode[M_LOCK2] > 0.5),
+                            (float(x[19]), float(x[23])), prev_wheel, prev_pedal)
+        cmd = ctrl.update(t_n, meas)
+        prev_wheel = x[43] / cfg.vehicle.wheel_radius_m
+        prev_pedal = pedal(t_n)
+        applied, pending_clutch = pending_clutch, cmd
+        throttle_queue.append(cmd.throttle)
+        thr = throttle_queue.pop(0)
+        for path in (0, 1):
+            want = gear_slot(path, applied.gears[path])
+            if want != slots[path] and mode[M_LOCK1 + path] < 0.5 and applied.clutch_force_n[path] == 0.0:
+                apply_gear_change(x[0:15], x[15:30], path, slots[path], want, dd.gear_table)
+                slots[path] = want
+        t0 = _time.perf_counter()
+        ok = advance_monolithic(x, n_sub, h, thr, applied.clutch_force_n[0], applied.clutch_force_n[1],
+                                slots[0], slots[1], mode, *eargs, *dargs, *margs, out)
+        wall += _time.perf_counter() - t0
+        if not ok:
+            raise SimulationError(f"state became non-finite at t = {t_n + h_comm:.4f} s in subsystem "
+                                  f"'{_nonfinite_subsystem(x)}' (try a smaller solver.step_s)")
+        if (n + 1) % every == 0:
+            rows.append(sample_row((n + 1) * h_comm, x, mode, out, thr, plant))
+        if progress is not None and n % max(1, n_ticks // 50) == 0:
+            progress((n + 1) / n_ticks)
+    if progress is not None:
+        progress(1.0)
+    return SimResult(cfg.scenario.name, cfg.mount_mode, stack_rows(rows), wall_time_s=wall,
+                     compile_time_s=compile_s)

@@ -1,0 +1,49 @@
+"""Parameter loading and validation: one-line errors naming the key."""
+
+import pytest
+
+from dct_mount_sim.params import ConfigError, load_config
+
+
+def test_loads_every_scenario_with_sources():
+    for name in ("start", "shift", "tip_in_out"):
+        cfg = load_config(name)
+        assert cfg.scenario.name == name
+        assert cfg.mount_mode == "6dof"
+        assert cfg.scenario.events
+    cfg = load_config("start", no_mount=True)
+    assert cfg.mount_mode == "rigid"
+    sources = dict(cfg.sources)
+    assert sources["mount.left.stiffness_n_per_m"].startswith("Table A2")
+
+
+def test_override_applies():
+    cfg = load_config("start", ["mount.stiffness_scale=3", "scenario.duration_s=1.5",
+                                "controller.launch_target_rpm=2000"])
+    assert cfg.mount.stiffness_scale == 3.0
+    assert cfg.scenario.duration_s == 1.5
+    assert cfg.scenario.controller.launch_target_rpm == 2000.0
+
+
+@pytest.mark.parametrize("override, fragment", [
+    ("mount.stifness_scale=2", "mount.stifness_scale: unknown key (did you mean 'stiffness_scale'?)"),
+    ("mount.stiffness_scale=abc", "mount.stiffness_scale: expected a number"),
+    ("mount.mass_kg=-5", "mount.mass_kg: must be > 0"),
+    ("driveline.k10_n_m_per_rad=0", "driveline.k10_n_m_per_rad: must be > 0"),
+    ("solver.step_s=1e-3", "solver.step_s: 0.001 s is larger than stable"),
+    ("mount.left.stiffness_n_per_m=[1,2]", "mount.left.stiffness_n_per_m: three values expected"),
+    ("nosuch.key=1", "nosuch.key: unknown key"),
+    ("events.launch=[2.0,1.0]", "events.launch: end must be after start"),
+    ("mount.stiffness_scale", "expected KEY=VALUE"),
+])
+def test_bad_input_names_key(override, fragment):
+    with pytest.raises(ConfigError) as err:
+        load_config("start", [override])
+    msg = str(err.value)
+    assert fragment in msg
+    assert "\n" not in msg
+
+
+def test_unknown_scenario():
+    with pytest.raises(ConfigError, match="unknown scenario 'nope'"):
+        load_config("nope")
