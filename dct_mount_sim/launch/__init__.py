@@ -1,0 +1,10 @@
+"""The project's own launcher for the ROS node set (Python API and CLI glue).
+
+``from dct_mount_sim.launch import start`` -> :class:`LaunchHandle` (``wait()``, ``stop()``,
+``recording_path``, ``returncode``, ``error``, ``result``). ``python -m dct_mount_sim.launch``
+runs the CLI of :mod:`.cli_glue`.
+"""
+
+from .launcher import LaunchError, LaunchHandle, format_metrics, start
+
+__all__ = ["LaunchError", "LaunchHandle", "format_metrics", "start"]

@@ -1,0 +1,96 @@
+"""CLI glue for the launcher: ``add_launch_arguments(parser)`` and ``run_launch(args) -> int``.
+
+The project CLI (``dct-mount-sim launch ...``) calls these two functions; ``python -m
+dct_mount_sim.launch`` uses them stand-alone. Exit codes: 0 finished, 1 a node failed (its name
+is printed), 2 bad argument (one-line message, nothing started), 128 + signal when stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+
+from .launcher import EXIT_CONFIG, LaunchError, format_metrics, start
+
+
+def add_launch_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the launch options to ``parser`` (a parser or sub-parser); returns it."""
+    parser.add_argument("scenario", help="scenario name (config/scenarios) or scenario YAML path")
+    parser.add_argument("--single-process", action="store_true", help="all nodes in one process")
+    parser.add_argument("--rtf", type=float, default=0.0,
+                        help="real-time factor target: 1.0 = wall real time, 0 = free-running (default)")
+    parser.add_argument("--record-dir", default=None,
+                        help="recording folder (default bags/<scenario>-<YYYYmmdd-HHMMSS>)")
+    parser.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    parser.add_argument("--no-mount", action="store_true", help="rigid-mount variant")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="config override (repeatable), e.g. --set scenario.duration_s=1.0")
+    parser.add_argument("--without", action="append", default=[], metavar="NODE",
+                        help="do not start NODE (e.g. shift_controller): an external node fills its slot")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: env or 1+pid%%100)")
+    parser.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost",
+                        help="ROS_AUTOMATIC_DISCOVERY_RANGE (default localhost)")
+    parser.add_argument("--timeout", dest="timeout_s", type=float, default=10.0,
+                        help="lockstep timeout in wall s (default 10)")
+    parser.add_argument("--h-comm", dest="h_comm_s", type=float, default=0.0,
+                        help="communication step in s (default: cosim.h_comm_s)")
+    parser.add_argument("--vehicle-config", default="", help="alternative vehicle YAML")
+    parser.add_argument("--lead-ticks", type=int, default=50, help="lockstep lead past /clock (1 = clock-gated)")
+    parser.add_argument("--clock-period-ticks", type=int, default=10, help="publish /clock every N ticks")
+    parser.add_argument("--human-period-ticks", type=int, default=1,
+                        help="publish the human-facing topics every N ticks (default 1)")
+    parser.add_argument("--backend", default="dct_mount_sim", help=argparse.SUPPRESS)
+    parser.add_argument("--json", dest="json_path", default=None, metavar="FILE",
+                        help="write the run result JSON (scenario, mount, sim/wall time, metrics, rtf, recording)")
+    parser.add_argument("--keep-run-dir", action="store_true", help="keep the run folder (params, logs, results)")
+    return parser
+
+
+def run_launch(args: argparse.Namespace) -> int:
+    """Run one launch from parsed ``args``; prints progress, the metric table, errors."""
+    try:
+        handle = start(args.scenario, single_process=args.single_process, rtf=args.rtf,
+                       record_dir=args.record_dir, no_mount=args.no_mount, overrides=args.overrides,
+                       without=args.without, domain_id=args.domain_id, discovery=args.discovery,
+                       timeout_s=args.timeout_s, record=not args.no_record, backend=args.backend,
+                       vehicle_config=args.vehicle_config, h_comm_s=args.h_comm_s,
+                       lead_ticks=args.lead_ticks, clock_period_ticks=args.clock_period_ticks,
+                       human_period_ticks=args.human_period_ticks, keep_run_dir=args.keep_run_dir)
+    except LaunchError as exc:
+        print(f"dct-mount-sim launch: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    previous = {}
+
+    def on_signal(signum, _frame):
+        handle.request_stop(signum)
+
+    for s in (signal.SIGINT, signal.SIGTERM):
+        previous[s] = signal.signal(s, on_signal)
+    try:
+        mode = "1 process" if args.single_process else "1 process per node"
+        print(f"launch: scenario {args.scenario}, {mode}, ROS_DOMAIN_ID={handle.domain_id}, "
+              f"rtf {args.rtf:g}" + (f", recording to {handle.recording_path}" if handle.recording_path else ""),
+              flush=True)
+        rc = handle.wait()
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if rc != 0:
+        print(f"dct-mount-sim launch: error: {handle.error}", file=sys.stderr)
+        print(f"dct-mount-sim launch: logs in {handle.run_dir / 'logs'}", file=sys.stderr)
+    if handle.result is not None:
+        if rc == 0:
+            print(format_metrics(handle.result))
+        if args.json_path:
+            with open(args.json_path, "w") as f:
+                json.dump(handle.result, f, indent=2)
+    return rc
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m dct_mount_sim.launch",
+                                     description="Run the ROS 2 node set of dct_mount_sim.")
+    add_launch_arguments(parser)
+    return run_launch(parser.parse_args(argv))

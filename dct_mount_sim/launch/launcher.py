@@ -1,0 +1,506 @@
+"""Start, watch and stop the ROS node set (the project's own launcher; no ros2 launch needed).
+
+:func:`start` validates everything first (scenario, overrides, ``without``, rtf, domain id,
+discovery: a :class:`LaunchError` with a one-line message, nothing started), writes one
+parameter file (``/**`` common section plus one section per node), and starts one process per
+node (``python -m dct_mount_sim.ros.nodes.<unit>_node --ros-args --params-file FILE``) or,
+with ``single_process=True``, all nodes in ``python -m dct_mount_sim.ros.single_process``,
+plus the recorder (``python -m dct_mount_sim.ros.recorder_node``) when recording. Children run
+in their own session (Ctrl-C reaches only the launcher, which stops them in order: nodes first,
+the recorder last so it closes a valid MCAP) and get SIGTERM if the launcher dies.
+
+The run ends when ``sim_clock`` and every participant exited 0 (the scenario end was
+reached). Any child that exits otherwise (crash, kill, lockstep timeout) stops the run within
+5 s, with ``returncode`` non-zero and ``error`` naming the node. At the end the
+``mount_vehicle`` node's results file (``<run dir>/results/mount_vehicle.npz``, see
+:meth:`dct_mount_sim.ros.lockstep.Participant.write_results`) gives the jerk series
+(``vehicle_state[:, 3]``, m/s^3, at ``t_s``) for ``dct_mount_sim.metrics.compute_metrics``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from dct_mount_sim.ros import backend as B
+from dct_mount_sim.ros import topics as T
+
+NODE_MODULES = {
+    "engine": "dct_mount_sim.ros.nodes.engine_node",
+    "driveline": "dct_mount_sim.ros.nodes.driveline_node",
+    "mount_vehicle": "dct_mount_sim.ros.nodes.mount_vehicle_node",
+    "shift_controller": "dct_mount_sim.ros.nodes.shift_controller_node",
+    "driver": "dct_mount_sim.ros.nodes.driver_node",
+    "sim_clock": "dct_mount_sim.ros.nodes.sim_clock_node",
+}
+SINGLE_PROCESS_MODULE = "dct_mount_sim.ros.single_process"
+RECORDER_MODULE = "dct_mount_sim.ros.recorder_node"
+RECORDER_NODE = "recorder"
+
+STOP_GRACE_S = 2.0
+"""Wall seconds a node gets after SIGINT before SIGKILL."""
+RECORDER_GRACE_S = 2.5
+"""Wall seconds the recorder gets after SIGINT (after the nodes are gone) before SIGKILL."""
+DRAIN_S = 0.3
+"""Pause between the end of the run and stopping the recorder (lets it take the last messages)."""
+
+_CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+EXIT_NODE_FAILED = 1
+EXIT_CONFIG = 2
+
+
+class LaunchError(ValueError):
+    """Invalid launch argument; the message is one line and names the argument."""
+
+
+def _pdeathsig():  # pragma: no cover - runs in the child
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def _describe_exit(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    if code > 128:
+        try:
+            return f"exit code {code} ({signal.Signals(code - 128).name})"
+        except ValueError:
+            pass
+    return f"exit code {code}"
+
+
+@dataclass
+class _Child:
+    name: str
+    role: str  # "node" | "recorder"
+    proc: subprocess.Popen
+    log_path: Path
+    nodes: tuple[str, ...] = ()
+    cpu_s: float = 0.0
+    """Last seen user + system CPU time of the process (s), from /proc."""
+
+    def sample_cpu(self) -> None:
+        try:
+            with open(f"/proc/{self.proc.pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            self.cpu_s = (int(fields[11]) + int(fields[12])) / _CLK_TCK
+        except (OSError, IndexError, ValueError):
+            pass
+
+    def tail(self, n: int = 6) -> str:
+        try:
+            lines = self.log_path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(lines[-n:])
+
+
+@dataclass
+class LaunchHandle:
+    """A running (or finished) launch. Use :meth:`wait` and :meth:`stop`."""
+
+    scenario: str
+    config: object
+    n_ticks: int
+    run_dir: Path
+    domain_id: int
+    recording_path: str | None
+    results_dir: Path
+    single_process: bool
+    rtf: float
+    without: tuple[str, ...]
+    keep_run_dir: bool
+    children: list[_Child] = field(default_factory=list)
+    returncode: int | None = None
+    error: str | None = None
+    result: dict | None = None
+    t_start: float = field(default_factory=time.monotonic)
+    _stop_signal: int | None = None
+    _finishing: bool = False
+
+    # ------------------------------------------------------------------------------------------
+    def request_stop(self, signum: int = signal.SIGINT) -> None:
+        """Ask :meth:`wait` to stop everything (safe to call from a signal handler)."""
+        self._stop_signal = signum
+
+    def poll(self) -> int | None:
+        """Check the children once; returns the return code when the run is over, else None."""
+        if self.returncode is not None:
+            return self.returncode
+        if self._stop_signal is not None:
+            self._shutdown()
+            self.error = f"stopped by {signal.Signals(self._stop_signal).name}"
+            self.returncode = 128 + self._stop_signal
+            return self.returncode
+        nodes = [c for c in self.children if c.role == "node"]
+        for c in self.children:
+            code = c.proc.poll()
+            if code is None:
+                c.sample_cpu()
+                continue
+            if c.role == "recorder" or code != 0:
+                who = f"node '{c.name}'" if c.role == "node" else f"recorder '{c.name}'"
+                if c.nodes and len(c.nodes) > 1:
+                    who = f"process '{c.name}' (nodes {', '.join(c.nodes)})"
+                detail = c.tail(1)
+                self.error = f"{who} exited unexpectedly ({_describe_exit(code)})" + (
+                    f": {detail}" if detail else "")
+                self._shutdown()
+                self.returncode = EXIT_NODE_FAILED
+                return self.returncode
+        if all(c.proc.poll() == 0 for c in nodes):
+            time.sleep(DRAIN_S)
+            rec_ok = self._stop_recorder()
+            self.returncode = 0 if rec_ok else EXIT_NODE_FAILED
+            self._finish()
+            return self.returncode
+        return None
+
+    def wait(self, timeout: float | None = None) -> int | None:
+        """Block until the run ends (or ``timeout`` wall seconds pass: returns None then)."""
+        t_end = None if timeout is None else time.monotonic() + timeout
+        while True:
+            rc = self.poll()
+            if rc is not None:
+                return rc
+            if t_end is not None and time.monotonic() >= t_end:
+                return None
+            time.sleep(0.02)
+
+    def stop(self) -> int:
+        """Stop everything now (nodes first, then the recorder); returns the return code."""
+        if self.returncode is None:
+            self.request_stop(signal.SIGINT)
+            self.poll()
+        return self.returncode
+
+    # ------------------------------------------------------------------------------------------
+    def _shutdown(self) -> None:
+        nodes = [c for c in self.children if c.role == "node" and c.proc.poll() is None]
+        for c in nodes:
+            _signal(c.proc, signal.SIGINT)
+        _wait_all([c.proc for c in nodes], STOP_GRACE_S)
+        self._stop_recorder()
+        self._finish(failed=True)
+
+    def _stop_recorder(self) -> bool:
+        ok = True
+        for c in self.children:
+            if c.role != "recorder":
+                continue
+            if c.proc.poll() is None:
+                _signal(c.proc, signal.SIGINT)
+                _wait_all([c.proc], RECORDER_GRACE_S)
+            code = c.proc.poll()
+            if code not in (0, 128 + signal.SIGINT, -signal.SIGINT) and self.error is None:
+                self.error = f"recorder '{c.name}' failed ({_describe_exit(code)}): {c.tail(1)}"
+                ok = False
+        return ok
+
+    def _finish(self, failed: bool = False) -> None:
+        if self._finishing:
+            return
+        self._finishing = True
+        wall = time.monotonic() - self.t_start
+        self.result = self._collect(wall)
+        if self.error is None and not failed and not self.keep_run_dir:
+            shutil.rmtree(self.run_dir, ignore_errors=True)
+
+    def _collect(self, wall: float) -> dict:
+        cfg = self.config
+        sim_time = float(cfg.scenario.duration_s)
+        out = {"scenario": str(cfg.scenario.name), "mount": str(getattr(cfg, "mount_mode", "")),
+               "sim_time_s": sim_time, "wall_time_s": wall, "metrics": {},
+               "rtf": None, "recording": self.recording_path, "domain_id": self.domain_id,
+               "single_process": self.single_process}
+        summary = self._clock_summary()
+        if summary:
+            out["rtf"] = summary.get("rtf_achieved")
+            out["wall_time_s"] = summary.get("wall_time_s", wall)
+            out["ticks_per_s"] = summary.get("ticks_per_s")
+            out["overruns"] = summary.get("overruns")
+        out["launch_wall_time_s"] = wall
+        out["cpu_s"] = {c.name: c.cpu_s for c in self.children}
+        res = self.results_dir / "mount_vehicle.npz"
+        if res.is_file() and "mount_vehicle" not in self.without:
+            import numpy as np
+
+            with np.load(res) as d:
+                vs = np.array(d["vehicle_state"])
+            # rows 1..N = outputs of ticks 0..N-1, the rows the in-process runner reports;
+            # vehicle_state = [t s, x m, v m/s, a m/s^2, jerk m/s^3, road load N]
+            t, jerk = vs[1:, 0], vs[1:, 4]
+            try:
+                from dct_mount_sim.metrics import compute_metrics
+            except ImportError:
+                compute_metrics = None
+            if compute_metrics is not None:
+                try:
+                    out["metrics"] = _jsonable(compute_metrics(t, jerk, cfg.scenario))
+                except Exception as exc:  # noqa: BLE001 - report, keep the run result
+                    out["metrics_error"] = f"{type(exc).__name__}: {exc}"
+        return out
+
+    def _clock_summary(self) -> dict | None:
+        path = self.run_dir / "sim_clock_summary.json"
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+
+
+def _jsonable(obj):
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return obj
+
+
+def _signal(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        proc.send_signal(sig)
+    except (ProcessLookupError, OSError):
+        pass
+
+
+def _wait_all(procs, grace: float) -> None:
+    t_end = time.monotonic() + grace
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.0, t_end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+            try:
+                p.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                pass
+
+
+def _yaml_value(v) -> str:
+    return json.dumps(v)  # JSON scalars and lists are valid YAML flow values
+
+
+def write_params(path: Path, common: dict, per_node: dict[str, dict]) -> None:
+    """Write a ROS 2 parameter file: ``/**`` section from ``common``, then one per node."""
+    lines = ["/**:", "  ros__parameters:"]
+    lines += [f"    {k}: {_yaml_value(v)}" for k, v in common.items()]
+    for node, params in per_node.items():
+        if not params:
+            continue
+        lines += [f"/{node}:", "  ros__parameters:"]
+        lines += [f"    {k}: {_yaml_value(v)}" for k, v in params.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def default_domain_id() -> int:
+    """``ROS_DOMAIN_ID`` from the environment, else 1 + pid % 100 (keeps parallel runs apart)."""
+    env = os.environ.get("ROS_DOMAIN_ID")
+    if env:
+        try:
+            return int(env)
+        except ValueError:
+            raise LaunchError(f"ROS_DOMAIN_ID: not an integer: '{env}'") from None
+    return 1 + os.getpid() % 100
+
+
+def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_dir: str | None = None,
+          no_mount: bool = False, overrides=(), without=(), domain_id: int | None = None,
+          discovery: str = "localhost", timeout_s: float = 10.0, *, record: bool = True,
+          backend: str = B.DEFAULT_BACKEND, vehicle_config: str = "", h_comm_s: float = 0.0,
+          lead_ticks: int = 50, clock_period_ticks: int = 10, human_period_ticks: int = 1,
+          loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags",
+          python: str | None = None) -> LaunchHandle:
+    """Validate, then start the node set; returns a :class:`LaunchHandle` at once.
+
+    Parameters
+    ----------
+    scenario : str
+        Scenario name or YAML path.
+    single_process : bool
+        All nodes in one process instead of one process per node.
+    rtf : float
+        Real-time factor target (1.0 = wall real time, 0 = free-running).
+    record_dir : str, optional
+        Recording folder (default ``bags/<scenario>-<YYYYmmdd-HHMMSS>``); ignored with
+        ``record=False``.
+    no_mount : bool
+        Rigid-mount variant.
+    overrides : sequence of str
+        ``KEY=VALUE`` config overrides.
+    without : sequence of str
+        Units whose node is not started (an external node fills the slot; the lockstep waits).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` (default :func:`default_domain_id`).
+    discovery : str
+        ``localhost`` (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) or ``subnet``.
+    timeout_s : float
+        Lockstep timeout of every node (wall s).
+    record : bool
+        Start the recorder.
+    backend, vehicle_config, h_comm_s, lead_ticks, clock_period_ticks, human_period_ticks, loop
+        Node parameters (see ``docs/interfaces.md``).
+    keep_run_dir : bool
+        Keep the temporary run folder (parameter file, logs, results) after a clean run.
+    bags_root : str
+        Parent of the default recording folder.
+    python : str, optional
+        Interpreter for the children (default ``sys.executable``).
+
+    Raises
+    ------
+    LaunchError
+        Bad argument (nothing was started).
+    """
+    overrides = [str(o) for o in overrides]
+    without = tuple(without)
+    for w in without:
+        if w not in B.UNIT_NAMES:
+            raise LaunchError(f"without: unknown node '{w}' (choose from {', '.join(B.UNIT_NAMES)})")
+    if not (rtf >= 0.0):
+        raise LaunchError(f"rtf: must be >= 0 (0 = free-running), got {rtf}")
+    if not (timeout_s > 0.0):
+        raise LaunchError(f"timeout_s: must be > 0, got {timeout_s}")
+    if discovery not in ("localhost", "subnet"):
+        raise LaunchError(f"discovery: must be localhost or subnet, got '{discovery}'")
+    if not 1 <= clock_period_ticks <= lead_ticks <= T.PORT_QOS_DEPTH // 2:
+        raise LaunchError(f"lead_ticks: need 1 <= clock_period_ticks ({clock_period_ticks}) <= lead_ticks "
+                          f"({lead_ticks}) <= {T.PORT_QOS_DEPTH // 2}")
+    if human_period_ticks < 1:
+        raise LaunchError(f"human_period_ticks: must be >= 1, got {human_period_ticks}")
+    if loop not in ("waitset", "executor", "events"):
+        raise LaunchError(f"loop: must be waitset, executor or events, got '{loop}'")
+    domain = default_domain_id() if domain_id is None else int(domain_id)
+    if not 0 <= domain <= 232:
+        raise LaunchError(f"domain_id: must be in 0..232, got {domain}")
+    for o in overrides:
+        if "=" not in o:
+            raise LaunchError(f"--set {o}: expected KEY=VALUE")
+    try:
+        be = B.get_backend(backend)
+        config, units = B.load(be, scenario, overrides, no_mount, vehicle_config, h_comm_s)
+        B.check_topology(units)
+        ticks = B.n_ticks(config, be)
+    except B.BackendError as exc:
+        raise LaunchError(str(exc)) from None
+    if record and importlib.util.find_spec(RECORDER_MODULE) is None:
+        raise LaunchError(f"record: the recorder node ({RECORDER_MODULE}) is not installed; use record=False")
+
+    run_dir = Path(tempfile.mkdtemp(prefix=f"dct_mount_sim-{config.scenario.name}-"))
+    results_dir = run_dir / "results"
+    logs = run_dir / "logs"
+    logs.mkdir()
+    recording_path = None
+    rec_topics = T.recorded_topics()
+    if record:
+        if record_dir:
+            bag = Path(record_dir)
+        else:
+            bag = Path(bags_root) / f"{config.scenario.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+        if bag.exists() and any(bag.iterdir()):
+            shutil.rmtree(run_dir, ignore_errors=True)
+            raise LaunchError(f"record_dir: '{bag}' exists and is not empty")
+        bag = bag.resolve()
+        recording_path = str(bag)
+    common = {"scenario": scenario, "backend": backend, "no_mount": bool(no_mount),
+              "h_comm_s": float(h_comm_s), "timeout_s": float(timeout_s), "lead_ticks": int(lead_ticks),
+              "clock_period_ticks": int(clock_period_ticks), "loop": loop, "use_sim_time": True}
+    if overrides:
+        common["set"] = overrides
+    if vehicle_config:
+        common["vehicle_config"] = str(Path(vehicle_config).resolve())
+    per_node = {u: {"results_dir": str(results_dir), "human_period_ticks": int(human_period_ticks),
+                    "human_topics": "always" if record else "auto"}
+                for u in B.UNIT_NAMES if u not in without}
+    per_node["sim_clock"] = {"rtf": float(rtf), "summary_file": str(run_dir / "sim_clock_summary.json")}
+    if without:
+        per_node["sim_clock"]["external"] = list(without)
+    if record:
+        per_node["sim_clock"]["wait_for_subscribers"] = sorted(t for t in rec_topics if t != T.STATUS_TOPIC)
+        per_node["sim_clock"]["start_delay_s"] = 0.5
+        per_node[RECORDER_NODE] = {"topics": list(rec_topics), "topic_types": list(rec_topics.values()),
+                                   "output_dir": str(Path(recording_path).parent),
+                                   "bag_name": Path(recording_path).name}
+    params = run_dir / "params.yaml"
+    write_params(params, common, per_node)
+
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if discovery == "localhost" else "SUBNET"
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    py = python or sys.executable
+    handle = LaunchHandle(scenario=scenario, config=config, n_ticks=ticks, run_dir=run_dir, domain_id=domain,
+                          recording_path=recording_path, results_dir=results_dir,
+                          single_process=single_process, rtf=float(rtf), without=without,
+                          keep_run_dir=keep_run_dir)
+    ros_args = ["--ros-args", "--params-file", str(params)]
+
+    def spawn(name, role, module, extra=(), nodes=()):
+        log = logs / f"{name}.log"
+        f = open(log, "wb")  # noqa: SIM115 - handed to the child
+        try:
+            proc = subprocess.Popen([py, "-m", module, *extra, *ros_args], stdout=f, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, env=env, start_new_session=True,
+                                    preexec_fn=_pdeathsig, cwd=os.getcwd())
+        finally:
+            f.close()
+        handle.children.append(_Child(name, role, proc, log, tuple(nodes)))
+
+    try:
+        if record:
+            spawn(RECORDER_NODE, "recorder", RECORDER_MODULE)
+        names = [u for u in B.UNIT_NAMES if u not in without] + ["sim_clock"]
+        if single_process:
+            spawn("single_process", "node", SINGLE_PROCESS_MODULE, ["--units", ",".join(names)], names)
+        else:
+            for u in names:
+                spawn(u, "node", NODE_MODULES[u])
+    except OSError as exc:
+        handle.request_stop()
+        handle.poll()
+        raise LaunchError(f"start: cannot start a node process: {exc}") from None
+    return handle
+
+
+def format_metrics(result: dict) -> str:
+    """The metric table printed at the end of a run."""
+    rows = [("scenario", result.get("scenario")), ("mount", result.get("mount")),
+            ("sim_time_s", result.get("sim_time_s")), ("wall_time_s", result.get("wall_time_s")),
+            ("rtf", result.get("rtf")), ("recording", result.get("recording"))]
+    for k, v in (result.get("metrics") or {}).items():
+        rows.append((k, v))
+    width = max(len(str(k)) for k, _ in rows)
+    out = []
+    for k, v in rows:
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        out.append(f"{str(k):<{width}}  {v}")
+    return "\n".join(out)

@@ -1,0 +1,153 @@
+"""Where the ROS nodes get their configuration and units from.
+
+A *backend* is a module exposing ``load_config(scenario, overrides, no_mount, vehicle_path)``
+and ``build_units(config) -> dict[str, Unit]``. The default backend ``dct_mount_sim`` is the
+real one (``dct_mount_sim.params.load_config`` and ``dct_mount_sim.cosim.units.build_units``);
+``dct_mount_sim.ros.testing_units`` is a physics-free stand-in with the same units and ports
+(tests and the middleware-floor benchmark). Nothing here imports rclpy.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+DEFAULT_BACKEND = "dct_mount_sim"
+TESTING_BACKEND = "dct_mount_sim.ros.testing_units"
+
+UNIT_NAMES = ("engine", "driveline", "mount_vehicle", "shift_controller", "driver")
+"""Participants of the node set, in launch order."""
+
+
+class BackendError(ValueError):
+    """Bad backend name, scenario, override or communication step (message is one line)."""
+
+
+@dataclass(frozen=True)
+class Backend:
+    name: str
+    load_config: object
+    build_units: object
+    n_ticks: object = None
+    """``n_ticks(config) -> int`` of the backend (default ``round(duration_s / h_comm_s)``)."""
+
+
+def get_backend(name: str = DEFAULT_BACKEND) -> Backend:
+    """Import backend ``name`` (a module path, or ``dct_mount_sim`` for the real physics)."""
+    try:
+        if name in ("", DEFAULT_BACKEND):
+            from dct_mount_sim.params import load_config
+
+            units_mod = importlib.import_module("dct_mount_sim.cosim.units")
+            return Backend(DEFAULT_BACKEND, load_config, units_mod.build_units, getattr(units_mod, "n_ticks", None))
+        mod = importlib.import_module(name)
+        return Backend(name, mod.load_config, mod.build_units, getattr(mod, "n_ticks", None))
+    except (ImportError, AttributeError) as exc:
+        raise BackendError(f"backend: cannot load '{name}': {exc}") from None
+
+
+def load(backend: Backend, scenario: str, overrides=(), no_mount: bool = False,
+         vehicle_config: str = "", h_comm_s: float = 0.0):
+    """Load and validate the configuration; returns ``(config, units)``.
+
+    Parameters
+    ----------
+    scenario : str
+        Scenario name or YAML path.
+    overrides : sequence of str
+        ``KEY=VALUE`` overrides.
+    no_mount : bool
+        Rigid-mount variant.
+    vehicle_config : str
+        Alternative vehicle YAML ('' = the default one).
+    h_comm_s : float
+        Communication step in s; 0 keeps the configured ``cosim.h_comm_s``.
+
+    Raises
+    ------
+    BackendError
+        With a one-line message naming the bad input.
+    """
+    overrides = list(overrides)
+    if h_comm_s < 0.0:
+        raise BackendError(f"h_comm_s: must be >= 0 (0 = from config), got {h_comm_s}")
+    if h_comm_s > 0.0:
+        overrides.append(f"cosim.h_comm_s={h_comm_s!r}")
+    try:
+        config = backend.load_config(scenario, overrides, no_mount, vehicle_config or None)
+    except (ValueError, KeyError, TypeError, OSError) as exc:
+        raise BackendError(_one_line(exc)) from None
+    h_ns(config)  # validates
+    try:
+        units = backend.build_units(config)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise BackendError(f"build_units: {_one_line(exc)}") from None
+    return config, units
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return " ".join(text.split())
+
+
+def h_comm_s(config) -> float:
+    """Communication step of ``config`` in seconds."""
+    return float(config.cosim.h_comm_s)
+
+
+def h_ns(config) -> int:
+    """Communication step in integer nanoseconds (stamps are ``k * h_ns``)."""
+    h = h_comm_s(config)
+    ns = round(h * 1e9)
+    if ns <= 0 or abs(ns - h * 1e9) > 1e-6 * max(1.0, h * 1e9):
+        raise BackendError(f"cosim.h_comm_s: must be a positive whole number of nanoseconds, got {h}")
+    return ns
+
+
+def n_ticks(config, backend: Backend | None = None) -> int:
+    """Number of ticks of the run: the backend's ``n_ticks(config)`` if it has one (the real
+    units add one tick so the lagging mount unit reaches the end), else
+    ``round(duration_s / h_comm_s)``; at least 1."""
+    if backend is not None and backend.n_ticks is not None:
+        n = int(backend.n_ticks(config))
+    else:
+        n = round(float(config.scenario.duration_s) / h_comm_s(config))
+    if n < 1:
+        raise BackendError(f"scenario.duration_s: shorter than one tick ({config.scenario.duration_s} s)")
+    return int(n)
+
+
+def producers(units: dict) -> dict[str, tuple[str, str]]:
+    """Map port name -> (producing unit, port) for every output port of ``units``.
+
+    Raises BackendError when two units produce the same port name.
+    """
+    out: dict[str, tuple[str, str]] = {}
+    for uname, unit in units.items():
+        for spec in unit.outputs:
+            if spec.name in out:
+                raise BackendError(f"port '{spec.name}': produced by both {out[spec.name][0]} and {uname}")
+            out[spec.name] = (uname, spec.name)
+    return out
+
+
+def consumers(units: dict) -> dict[str, list[str]]:
+    """Map port name -> units that read it."""
+    out: dict[str, list[str]] = {}
+    for uname, unit in units.items():
+        for spec in unit.inputs:
+            out.setdefault(spec.name, []).append(uname)
+    return out
+
+
+def check_topology(units: dict) -> None:
+    """Every input port has exactly one producer with the same size (BackendError otherwise)."""
+    prod = producers(units)
+    sizes = {s.name: s.size for u in units.values() for s in u.outputs}
+    for uname, unit in units.items():
+        for spec in unit.inputs:
+            if spec.name not in prod:
+                raise BackendError(f"{uname}: input port '{spec.name}' has no producer")
+            if sizes[spec.name] != spec.size:
+                raise BackendError(
+                    f"{uname}: input '{spec.name}' has size {spec.size}, producer gives {sizes[spec.name]}")

@@ -1,0 +1,164 @@
+"""Fast CDR (XCDR1, little endian) encoding of the few fixed-layout messages on the hot path.
+
+rclpy converts every message between Python objects and C structs on publish and take (about
+20 us each); the lockstep publishes about twenty messages per tick, so the port and
+human-facing topics are written and read as serialised bytes instead (``publish(bytes)``,
+``take_message(..., raw=True)``). The bytes are standard CDR of the standard types
+(``sensor_msgs/JointState``, ``geometry_msgs/*Stamped``, ``nav_msgs/Odometry``,
+``rosgraph_msgs/Clock``), byte-identical to what ``rclpy.serialization.serialize_message``
+produces (checked by ``test/ros/test_cdr.py``), so any ROS subscriber reads them normally.
+
+Layout rules used (OMG CDR, as Fast DDS writes it): a 4-byte encapsulation header
+``00 01 00 00`` (CDR_LE), then fields in order, each aligned to its size relative to the end
+of the header; strings are ``uint32 length incl. NUL`` + bytes + NUL; sequences are
+``uint32 count`` + elements; fixed arrays have no count.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+HEADER = b"\x00\x01\x00\x00"
+NS = 1_000_000_000
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+
+class _Writer:
+    def __init__(self):
+        self.buf = bytearray(HEADER)
+
+    def align(self, n: int) -> None:
+        self.buf += b"\x00" * ((-(len(self.buf) - 4)) % n)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(v)
+
+    def string(self, s: str) -> None:
+        data = s.encode() + b"\x00"
+        self.u32(len(data))
+        self.buf += data
+
+    def doubles(self, n: int) -> int:
+        """Reserve ``n`` float64 (8-aligned); returns their byte offset."""
+        self.align(8)
+        off = len(self.buf)
+        self.buf += b"\x00" * (8 * n)
+        return off
+
+
+class JointStateCodec:
+    """Encoder of ``sensor_msgs/JointState`` with fixed names and array lengths.
+
+    Parameters
+    ----------
+    names : sequence of str
+        ``name`` entries.
+    sizes : (int, int, int)
+        Lengths of ``position``, ``velocity``, ``effort``.
+    frame_id : str
+        ``header.frame_id``.
+    """
+
+    def __init__(self, names=(), sizes=(0, 0, 0), frame_id: str = ""):
+        w = _Writer()
+        w.u32(0)
+        w.u32(0)  # stamp
+        w.string(frame_id)
+        w.u32(len(names))
+        for n in names:
+            w.string(n)
+        self.offsets = []
+        for size in sizes:
+            w.u32(size)
+            self.offsets.append((w.doubles(size) if size else len(w.buf), size))
+        self._template = bytes(w.buf)
+
+    def encode(self, ns: int, *arrays) -> bytes:
+        """Bytes of the message stamped ``ns`` (int nanoseconds) with float64 ``arrays``
+        for position, velocity, effort (omit trailing empty ones)."""
+        buf = bytearray(self._template)
+        _STAMP.pack_into(buf, 4, *divmod(int(ns), NS))
+        for (off, size), arr in zip(self.offsets, arrays, strict=False):
+            if size:
+                buf[off:off + 8 * size] = np.ascontiguousarray(arr, dtype="<f8").tobytes()
+        return bytes(buf)
+
+
+def decode_stamp(data: bytes) -> int:
+    """``header.stamp`` in nanoseconds of any message that starts with a Header (or a Clock)."""
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    return sec * NS + nsec
+
+
+def decode_joint_state(data: bytes):
+    """``(stamp ns, names, position, velocity, effort)`` of a serialised JointState.
+
+    The arrays are float64 numpy copies (the exact bits sent).
+    """
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    pos = 12
+    (n,) = _U32.unpack_from(data, pos)
+    pos += 4 + n
+    pos += (-(pos - 4)) % 4
+    (count,) = _U32.unpack_from(data, pos)
+    pos += 4
+    names = []
+    for _ in range(count):
+        pos += (-(pos - 4)) % 4
+        (n,) = _U32.unpack_from(data, pos)
+        names.append(data[pos + 4:pos + 3 + n].decode())
+        pos += 4 + n
+    arrays = []
+    for _ in range(3):
+        pos += (-(pos - 4)) % 4
+        (k,) = _U32.unpack_from(data, pos)
+        pos += 4
+        if k:
+            pos += (-(pos - 4)) % 8
+            arrays.append(np.frombuffer(data, dtype="<f8", count=k, offset=pos).astype(np.float64))
+            pos += 8 * k
+        else:
+            arrays.append(np.empty(0))
+    return sec * NS + nsec, names, arrays[0], arrays[1], arrays[2]
+
+
+class StampedCodec:
+    """Encoder of a Header-first message whose remaining fields are strings then float64s.
+
+    Covers ``geometry_msgs/Vector3Stamped`` (3 doubles), ``AccelStamped`` and
+    ``WrenchStamped`` (6), ``nav_msgs/Odometry`` (child_frame_id, then 7 + 36 + 6 + 36
+    doubles: pose, pose covariance, twist, twist covariance).
+    """
+
+    def __init__(self, frame_id: str, n_doubles: int, strings=()):
+        w = _Writer()
+        w.u32(0)
+        w.u32(0)
+        w.string(frame_id)
+        for s in strings:
+            w.string(s)
+        self.offset = w.doubles(n_doubles)
+        self.n = n_doubles
+        self._template = bytes(w.buf)
+
+    def encode(self, ns: int, values) -> bytes:
+        """Bytes of the message stamped ``ns`` with the ``n_doubles`` float64 ``values``."""
+        buf = bytearray(self._template)
+        _STAMP.pack_into(buf, 4, *divmod(int(ns), NS))
+        v = np.ascontiguousarray(values, dtype="<f8")
+        if v.shape != (self.n,):
+            raise ValueError(f"StampedCodec: expected {self.n} values, got {v.shape}")
+        buf[self.offset:self.offset + 8 * self.n] = v.tobytes()
+        return bytes(buf)
+
+
+def encode_clock(ns: int) -> bytes:
+    """Serialised ``rosgraph_msgs/Clock`` at ``ns`` nanoseconds."""
+    return HEADER + _STAMP.pack(*divmod(int(ns), NS))
+
+
+ODOM_DOUBLES = 7 + 36 + 6 + 36

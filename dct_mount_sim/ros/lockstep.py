@@ -1,0 +1,793 @@
+"""Lockstep co-simulation over ROS topics: participants, the sim clock, and the wait loop.
+
+The scheme (full text and measurements in ``docs/lockstep.md``):
+
+* Time is counted in ticks of ``h = cosim.h_comm_s`` (an integer number of nanoseconds).
+  A *port message* stamped ``k * h`` carries the value of one output port that consumers
+  use to step tick ``k`` (the step from ``t_k`` to ``t_(k+1)``): stamp 0 holds the
+  producer's initial outputs, stamp ``(n + 1) * h`` its outputs of tick ``n``.
+* A :class:`Participant` owns one :class:`~dct_mount_sim.cosim.unit.Unit`. It steps tick
+  ``n`` exactly once, as soon as it holds the stamp-``n * h`` message of every input port
+  *and* the grant allows it (``n < clock_tick + lead_ticks``), then publishes all its output
+  ports stamped ``(n + 1) * h``. Messages arrive per topic in order (reliable, keep-last
+  1000, transient-local); a gap is reported as a dropped tick, a repeat is ignored. This is
+  *data-driven* stepping: the clock is off the critical path.
+* :class:`SimClock` watches one port topic per participant (its *progress topic*), takes the
+  minimum tick all participants have completed, and publishes it on ``/clock`` (every
+  ``clock_period_ticks`` ticks, paced to ``rtf`` times wall time when ``rtf > 0``). ``/clock``
+  is thus never ahead of the slowest participant, and it doubles as the grant: participants
+  never run more than ``lead_ticks`` ahead of it. With ``lead_ticks = 1`` and
+  ``clock_period_ticks = 1`` the same code is classic clock-gated lockstep.
+* Any participant or the clock that sees no progress for ``timeout_s`` stops with an error
+  naming what it waited for (exit code :data:`EXIT_LOCKSTEP`).
+
+:class:`LockstepLoop` drives any set of participants and clocks in one process with one
+persistent rcl wait set (no executor on the hot path); a regular rclpy executor is spun a few
+times per second for parameter services and the nodes' TimeSource.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+from contextlib import ExitStack
+
+import numpy as np
+
+from . import cdr
+from . import topics as T
+from .backend import check_topology, h_ns
+
+EXIT_OK = 0
+EXIT_CONFIG = 2
+"""Invalid parameter, scenario or override (reported before anything runs)."""
+EXIT_LOCKSTEP = 3
+"""Lockstep failure: timeout waiting for a participant, dropped tick, bad message."""
+EXIT_UNIT = 4
+"""The unit raised while stepping."""
+
+NS = 1_000_000_000
+
+
+class LockstepError(RuntimeError):
+    """A lockstep failure; the message names the participant, port or topic involved."""
+
+
+def stamp_ns(msg) -> int:
+    """``header.stamp`` of ``msg`` in integer nanoseconds."""
+    s = msg.header.stamp
+    return int(s.sec) * NS + int(s.nanosec)
+
+
+def set_stamp(stamp, ns: int) -> None:
+    """Write integer nanoseconds ``ns`` into a ``builtin_interfaces/Time``."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), NS)
+
+
+def progress_topic_of(units: dict, unit_name: str) -> T.OutputTopic:
+    """The output topic sim_clock follows for an *external* participant: its first one."""
+    ots = T.output_topics(unit_name, units[unit_name].outputs)
+    if not ots:
+        raise LockstepError(f"{unit_name}: has no output topic for the clock to follow")
+    return ots[0]
+
+
+class Participant:
+    """Lockstep logic of one unit inside one rclpy node.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node that owns the ROS entities.
+    unit_name : str
+        Which of ``units`` this participant steps.
+    config : object
+        Loaded configuration (``cosim.h_comm_s``, ``scenario.duration_s``).
+    units : dict[str, Unit]
+        All units of the topology (only ``units[unit_name]`` is stepped; the others give the
+        port table).
+    n_ticks : int
+        Ticks of the run (the backend's ``n_ticks``).
+    timeout_s : float
+        Give up (``LockstepError``) after this many wall seconds without a step.
+    lead_ticks : int
+        Not more than this many ticks ahead of ``/clock``.
+    results_dir : str
+        If set, write ``<results_dir>/<unit>.npz`` at the end (see :meth:`write_results`).
+    topic_names : dict[str, str]
+        :class:`topics.OutputTopic` key -> topic name overrides.
+    on_outputs : callable(k, outputs) or None
+        Called after each publication with the tick index ``k`` of the stamp and the outputs
+        (human-facing topics).
+    """
+
+    def __init__(self, node, unit_name: str, config, units: dict, n_ticks: int, timeout_s: float = 10.0,
+                 lead_ticks: int = 50, results_dir: str = "", topic_names: dict | None = None,
+                 on_outputs=None, progress_period_ticks: int = 10):
+        from sensor_msgs.msg import JointState
+
+        check_topology(units)
+        self.node = node
+        self.name = unit_name
+        self.unit = units[unit_name]
+        self.h_ns = h_ns(config)
+        self.n_ticks = int(n_ticks)
+        self.timeout_s = float(timeout_s)
+        self.lead_ticks = int(lead_ticks)
+        self.results_dir = results_dir
+        self.on_outputs = on_outputs
+        self.error: str | None = None
+        self.exit_code = EXIT_OK
+        self.finished = False
+        topic_names = dict(topic_names or {})
+        table = T.port_table(units)
+
+        # inputs: one subscription per producer topic; each carries one or more input ports
+        self._in_specs = list(self.unit.inputs)
+        in_topics: list[T.OutputTopic] = []
+        for spec in self._in_specs:
+            if table[spec.name] not in in_topics:
+                in_topics.append(table[spec.name])
+        self._in_buf: list[dict[int, np.ndarray]] = [dict() for _ in in_topics]
+        self._in_next = [0] * len(in_topics)
+        self._in_info = []  # (topic name, OutputTopic)
+        # per input port: (port name, topic index, offset, size)
+        self._in_slices = []
+        for spec in self._in_specs:
+            ot = table[spec.name]
+            off, size = next((o, z) for p, o, z in ot.ports if p == spec.name)
+            self._in_slices.append((spec.name, in_topics.index(ot), off, size))
+        self.subscriptions = []  # (subscription, handler) pairs for LockstepLoop
+        qos = T.port_qos()
+        for i, ot in enumerate(in_topics):
+            topic = topic_names.get(ot.key, ot.topic)
+            self._in_info.append((topic, ot))
+            handler = self._make_topic_handler(i)
+            sub = node.create_subscription(JointState, topic, handler, qos, raw=True)
+            self.subscriptions.append((sub, handler))
+        # grant
+        self.clock_tick = -1
+        self._grant_sub = node.create_subscription(
+            _clock_type(), T.CLOCK_TOPIC, self._on_clock, T.clock_grant_qos(), raw=True)
+        self.subscriptions.append((self._grant_sub, self._on_clock))
+        # outputs: the unit's bundle and/or command topics
+        self._pubs = []
+        for ot in T.output_topics(unit_name, self.unit.outputs):
+            topic = topic_names.get(ot.key, ot.topic)
+            sizes = (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size)
+            codec = cdr.JointStateCodec(ot.names, sizes)
+            self._pubs.append((tuple(p for p, _o, _s in ot.ports), node.create_publisher(JointState, topic, qos),
+                               codec, ot.field))
+        self._out_specs = list(self.unit.outputs)
+        # progress heartbeat for sim_clock: every progress_period_ticks ticks and at the end
+        self.progress_period = int(progress_period_ticks)
+        self._progress_pub = node.create_publisher(JointState, T.PROGRESS_TOPIC, T.progress_qos())
+        self._progress_codec = cdr.JointStateCodec((unit_name,), (0, 0, 0))
+        # state
+        self.state = self.unit.initial_state()
+        self.next_tick = 0
+        self._last_progress = time.monotonic()
+        self._started = False
+        self._initial = None
+        self._results = None
+        if results_dir:
+            self._results = {s.name: np.empty((self.n_ticks + 1, s.size)) for s in self._out_specs}
+        self.steps_done = 0
+        self.duplicates = 0
+
+    # messages --------------------------------------------------------------------------------
+    def _make_topic_handler(self, i: int):
+        topic, ot = self._in_info[i]
+        h = self.h_ns
+        buf = self._in_buf[i]
+        field, size, producer = ot.field, ot.size, ot.unit
+        slot = 2 if field == "position" else 4
+
+        def handler(data: bytes):
+            try:
+                decoded = cdr.decode_joint_state(data)
+            except (ValueError, IndexError, UnicodeDecodeError) as exc:
+                self._fail(f"{self.name}: malformed JointState on {topic} (from {producer}): {exc}")
+                return
+            ns = decoded[0]
+            k, rem = divmod(ns, h)
+            if rem:
+                self._fail(f"{self.name}: message on {topic} (from {producer}) has stamp "
+                           f"{ns} ns, not a multiple of h_comm_s = {h} ns")
+                return
+            expected = self._in_next[i]
+            if k < expected:
+                self.duplicates += 1
+                return
+            if k > expected:
+                self._fail(f"{self.name}: dropped tick on {topic} (from {producer}): "
+                           f"got stamp of tick {k}, expected {expected}")
+                return
+            v = decoded[slot]
+            if v.shape != (size,):
+                self._fail(f"{self.name}: message on {topic} (from {producer}) has "
+                           f"{v.size} values in '{field}', expected {size}")
+                return
+            buf[k] = v
+            self._in_next[i] = k + 1
+
+        return handler
+
+    def _on_clock(self, data: bytes):
+        k = cdr.decode_stamp(data) // self.h_ns
+        if k > self.clock_tick:
+            self.clock_tick = k
+
+    def _fail(self, text: str, code: int = EXIT_LOCKSTEP):
+        if self.error is None:
+            self.error = text
+            self.exit_code = code
+
+    # stepping --------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Publish the initial outputs (stamp 0) on the port topics.
+
+        Their human-facing re-publication (``on_outputs``) waits for the first grant, which
+        sim_clock gives only once the recorder (if any) subscribes.
+        """
+        out = self.unit.initial_outputs(self.state)
+        self._initial = out
+        on_outputs, self.on_outputs = self.on_outputs, None
+        try:
+            self._publish(0, out)
+        finally:
+            self.on_outputs = on_outputs
+        self._started = True
+        self._last_progress = time.monotonic()
+
+    def _publish(self, k: int, out: dict) -> None:
+        ns = k * self.h_ns
+        for ports, pub, codec, field in self._pubs:
+            vec = out[ports[0]] if len(ports) == 1 else np.concatenate([out[p] for p in ports])
+            if field == "position":
+                pub.publish(codec.encode(ns, vec))
+            else:
+                pub.publish(codec.encode(ns, (), (), vec))
+        if self._results is not None:
+            for spec in self._out_specs:
+                self._results[spec.name][k] = out[spec.name]
+        if k % self.progress_period == 0 or k == self.n_ticks:
+            self._progress_pub.publish(self._progress_codec.encode(ns))
+        if self.on_outputs is not None:
+            self.on_outputs(k, out)
+
+    def poll(self, now: float) -> float | None:
+        """Step every tick that is ready; check the timeout. Returns the next wall deadline."""
+        if self.finished or self.error is not None:
+            return None
+        if not self._started:
+            self.start()
+        stepped = False
+        # no tick before the first grant; then at most lead_ticks ahead of /clock
+        limit = self.clock_tick + self.lead_ticks if self.clock_tick >= 0 else 0
+        if self._initial is not None and self.clock_tick >= 0:
+            if self.on_outputs is not None:
+                self.on_outputs(0, self._initial)
+            self._initial = None
+        while self.next_tick < self.n_ticks and self.next_tick < limit:
+            n = self.next_tick
+            vectors = []
+            for buf in self._in_buf:
+                v = buf.get(n)
+                if v is None:
+                    break
+                vectors.append(v)
+            else:
+                for buf in self._in_buf:
+                    del buf[n]
+                inputs = {name: vectors[ti][off:off + size].copy() for name, ti, off, size in self._in_slices}
+                try:
+                    out = self.unit.step(self.state, inputs)
+                except Exception as exc:  # the unit's own failure: report it, with the tick
+                    self._fail(f"{self.name}: unit step failed at tick {n} (t = {n * self.h_ns / NS:g} s): "
+                               f"{type(exc).__name__}: {' '.join(str(exc).split())}", EXIT_UNIT)
+                    return None
+                for spec in self._out_specs:
+                    v = out.get(spec.name)
+                    if v is None or np.shape(v) != (spec.size,):
+                        self._fail(f"{self.name}: unit output '{spec.name}' at tick {n} has shape "
+                                   f"{None if v is None else np.shape(v)}, expected ({spec.size},)", EXIT_UNIT)
+                        return None
+                self.next_tick = n + 1
+                self.steps_done += 1
+                self._publish(n + 1, out)
+                stepped = True
+                continue
+            break
+        if stepped:
+            self._last_progress = now
+        if self.next_tick >= self.n_ticks:
+            if self.clock_tick >= self.n_ticks:
+                self.finished = True
+                self.write_results()
+                return None
+        if now - self._last_progress > self.timeout_s:
+            self._fail(self.waiting_description())
+            return None
+        return self._last_progress + self.timeout_s + 1e-3
+
+    def waiting_description(self) -> str:
+        """One line saying what this participant has been waiting for."""
+        n = self.next_tick
+        if n >= self.n_ticks:
+            return (f"{self.name}: finished all {self.n_ticks} ticks but sim_clock did not confirm the end "
+                    f"on {T.CLOCK_TOPIC} within {self.timeout_s:g} s")
+        missing = [(topic, ot) for (topic, ot), buf in zip(self._in_info, self._in_buf, strict=True)
+                   if n not in buf]
+        if missing:
+            what = ", ".join(f"{ot.unit} ({topic}: {', '.join(p for p, _o, _s in ot.ports)})"
+                             for topic, ot in missing)
+            return f"{self.name}: no input for tick {n} within {self.timeout_s:g} s: waiting for {what}"
+        return (f"{self.name}: no grant for tick {n} from sim_clock ({T.CLOCK_TOPIC} at tick "
+                f"{self.clock_tick}, lead {self.lead_ticks}) within {self.timeout_s:g} s")
+
+    def write_results(self) -> str | None:
+        """Write ``<results_dir>/<unit>.npz``: ``t_s`` (s, length N + 1) and one array per output port.
+
+        Row ``k`` of port array ``P`` (shape ``(N + 1, size)``) is the value stamped ``k * h``:
+        row 0 = initial outputs, row ``n + 1`` = outputs of tick ``n``. Written atomically.
+        """
+        if self._results is None:
+            return None
+        os.makedirs(self.results_dir, exist_ok=True)
+        path = os.path.join(self.results_dir, f"{self.name}.npz")
+        tmp = path + ".tmp.npz"
+        t = np.arange(self.n_ticks + 1, dtype=np.int64) * self.h_ns / NS
+        np.savez(tmp, t_s=t, h_comm_s=np.float64(self.h_ns / NS), **self._results)
+        os.replace(tmp, path)
+        return path
+
+
+class SimClock:
+    """The clock agent: publishes ``/clock`` and ``/sim/status``; detects stalls.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    config : object
+        Configuration (tick length, number of ticks).
+    units : dict[str, Unit]
+        Topology: one participant per unit (external ones included).
+    n_ticks : int
+        Ticks of the run.
+    rtf : float
+        Target real-time factor (sim s per wall s); 0 = free-running.
+    lead_ticks : int
+        Grant lead the participants use (only reported here, and used to tell "waits for the
+        grant" in the status).
+    clock_period_ticks : int
+        Publish ``/clock`` every this many ticks (and at the end).
+    timeout_s : float
+        Error when no participant progresses (or a participant never shows up) for this long.
+    status_period_s : float
+        Wall period of ``/sim/status``.
+    wait_for_subscribers : list of str
+        Topics that must have a subscriber (e.g. the recorder's) before tick 0 is granted.
+    start_delay_s : float
+        Extra wall seconds between "everyone is there" and the grant of tick 0 (lets late
+        subscriptions finish matching).
+    linger_s : float
+        Keep re-publishing the final ``/clock`` this long after the end (wall s).
+    """
+
+    HEARTBEAT_S = 0.1
+
+    def __init__(self, node, config, units: dict, n_ticks: int, rtf: float = 0.0, lead_ticks: int = 50,
+                 clock_period_ticks: int = 10, timeout_s: float = 10.0, status_period_s: float = 0.5,
+                 wait_for_subscribers=(), linger_s: float = 0.5, topic_names: dict | None = None,
+                 summary_file: str = "", external=(), start_delay_s: float = 0.0):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+
+        check_topology(units)
+        self.node = node
+        self.h_ns = h_ns(config)
+        self.n_ticks = int(n_ticks)
+        self.rtf = float(rtf)
+        self.lead_ticks = int(lead_ticks)
+        self.period = int(clock_period_ticks)
+        self.timeout_s = float(timeout_s)
+        self.status_period_s = float(status_period_s)
+        self.wait_for_subscribers = list(wait_for_subscribers)
+        self.linger_s = float(linger_s)
+        self.summary_file = summary_file
+        self.start_delay_s = float(start_delay_s)
+        self._ready_since: float | None = None
+        self.error: str | None = None
+        self.exit_code = EXIT_OK
+        self.finished = False
+        topic_names = dict(topic_names or {})
+        self.names = list(units)
+        owner = {s.name: uname for uname, u in units.items() for s in u.outputs}
+        self.producers_of = {u: sorted({owner[s.name] for s in units[u].inputs}) for u in units}
+        self.ticks = {u: -1 for u in units}
+        self.progress_topic = {}
+        self.subscriptions = []
+        self.external = [u for u in external if u in units]
+        bad = [u for u in external if u not in units]
+        if bad:
+            raise LockstepError(f"sim_clock: external participant '{bad[0]}' is not a unit of the topology")
+        for u in units:
+            if u in self.external:
+                # an external node need not know the heartbeat: follow its first output port
+                ot = progress_topic_of(units, u)
+                topic = topic_names.get(ot.key, ot.topic)
+                handler = self._make_handler(u)
+                sub = node.create_subscription(JointState, topic, handler, T.port_qos(), raw=True)
+                self.subscriptions.append((sub, handler))
+            else:
+                topic = T.PROGRESS_TOPIC
+            self.progress_topic[u] = topic
+        sub = node.create_subscription(JointState, T.PROGRESS_TOPIC, self._on_progress, T.progress_qos(),
+                                       raw=True)
+        self.subscriptions.append((sub, self._on_progress))
+        self._clock_pub = node.create_publisher(_clock_type(), T.CLOCK_TOPIC, T.clock_pub_qos())
+        self._status_pub = node.create_publisher(DiagnosticArray, T.STATUS_TOPIC, T.status_qos())
+        self.t_created = time.monotonic()
+        self.t0: float | None = None
+        self.t_end: float | None = None
+        self.published_tick = -1
+        self._last_pub_wall = 0.0
+        self._last_status = 0.0
+        self._last_min = -1
+        self._last_change = self.t_created
+        self.overruns = 0
+        self._overrun_checked = 0
+
+    def _make_handler(self, u: str):
+        h = self.h_ns
+        ticks = self.ticks
+
+        def handler(data: bytes):
+            k = cdr.decode_stamp(data) // h
+            if k > ticks[u]:
+                ticks[u] = k
+
+        return handler
+
+    def _on_progress(self, data: bytes) -> None:
+        try:
+            ns, names, _p, _v, _e = cdr.decode_joint_state(data)
+        except (ValueError, IndexError, UnicodeDecodeError):
+            return
+        k = ns // self.h_ns
+        for u in names:
+            if u in self.ticks and k > self.ticks[u]:
+                self.ticks[u] = k
+
+    # --------------------------------------------------------------------------------------------
+    def completed(self) -> int:
+        """Tick count all participants have reached (-1 until everyone published initial outputs)."""
+        return min(self.ticks.values())
+
+    def _publish_clock(self, k: int, now: float) -> None:
+        self._clock_pub.publish(cdr.encode_clock(k * self.h_ns))
+        self.published_tick = k
+        self._last_pub_wall = now
+
+    def _subscribers_ready(self) -> list[str]:
+        return [t for t in self.wait_for_subscribers if self.node.count_subscribers(t) < 1]
+
+    def poll(self, now: float) -> float | None:
+        if self.finished or self.error is not None:
+            return None
+        done = self.completed()
+        if done != self._last_min:
+            self._last_min, self._last_change = done, now
+        deadlines = []
+        if self.t0 is None:
+            ready = done >= 0 and not self._subscribers_ready()
+            if ready and self._ready_since is None:
+                self._ready_since = now
+            if ready and now - self._ready_since >= self.start_delay_s:
+                self.t0 = now
+                self._last_change = now
+                self._publish_clock(0, now)
+            elif now - self.t_created > self.timeout_s:
+                missing = [u for u, k in self.ticks.items() if k < 0]
+                if missing:
+                    what = ", ".join(f"{u} (no message on {self.progress_topic[u]})" for u in missing)
+                    self._fail(f"sim_clock: participant(s) never showed up within {self.timeout_s:g} s: {what}")
+                else:
+                    self._fail(f"sim_clock: no subscriber on {', '.join(self._subscribers_ready())} "
+                               f"within {self.timeout_s:g} s")
+                return None
+            else:
+                deadlines.append(now + 0.05)
+        if self.t0 is not None and self.t_end is None:
+            target = done
+            if self.rtf > 0.0:
+                paced = int(math.floor((now - self.t0) * self.rtf * NS / self.h_ns + 1e-9))
+                # overrun: a publication deadline passed before the participants got there
+                nxt = self._overrun_checked + self.period
+                while nxt <= min(paced, self.n_ticks):
+                    if done < nxt:
+                        self.overruns += 1
+                    self._overrun_checked = nxt
+                    nxt += self.period
+                target = min(done, paced)
+                nxt_pub = min(self.published_tick + self.period, self.n_ticks)
+                if target < nxt_pub:
+                    deadlines.append(self.t0 + nxt_pub * self.h_ns / NS / self.rtf)
+            if target >= self.n_ticks:
+                self._publish_clock(self.n_ticks, now)
+                self.t_end = now
+                self._publish_status(now, final=True)
+            elif target >= self.published_tick + self.period:
+                self._publish_clock(target - target % self.period if self.period > 1 else target, now)
+            elif now - self._last_pub_wall > self.HEARTBEAT_S:
+                self._publish_clock(self.published_tick, now)
+            if self.t_end is None and now - self._last_change > self.timeout_s:
+                self._fail(self.stall_description())
+                self._publish_status(now)
+                return None
+            if self.t_end is None:
+                deadlines.append(self._last_change + self.timeout_s + 1e-3)
+        if self.t_end is not None:
+            if now - self.t_end > self.linger_s:
+                self.finished = True
+                self.write_summary(now)
+                return None
+            if now - self._last_pub_wall > self.HEARTBEAT_S:
+                self._publish_clock(self.n_ticks, now)
+            deadlines.append(now + self.HEARTBEAT_S)
+        if now - self._last_status >= self.status_period_s:
+            self._publish_status(now)
+        deadlines.append(self._last_status + self.status_period_s)
+        deadlines.append(self._last_pub_wall + self.HEARTBEAT_S)
+        return min(deadlines)
+
+    def _fail(self, text: str) -> None:
+        if self.error is None:
+            self.error = text
+            self.exit_code = EXIT_LOCKSTEP
+            self.write_summary(time.monotonic())
+
+    def summary(self, now: float) -> dict:
+        """Run figures: ticks, sim/wall time (s), achieved rtf, overruns, error."""
+        wall = self.wall_time_s(now)
+        done = max(self.completed(), 0)
+        return {"ticks": done, "ticks_total": self.n_ticks, "sim_time_s": done * self.h_ns / NS,
+                "wall_time_s": wall, "ticks_per_s": done / wall if wall > 0 else 0.0,
+                "rtf_target": self.rtf, "rtf_achieved": self.achieved_rtf(now), "overruns": self.overruns,
+                "error": self.error, "last_tick": dict(self.ticks)}
+
+    def write_summary(self, now: float) -> None:
+        """Write :meth:`summary` as JSON to ``summary_file`` (if set)."""
+        if not self.summary_file:
+            return
+        import json
+
+        tmp = self.summary_file + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(self.summary(now), f, indent=1)
+        os.replace(tmp, self.summary_file)
+
+    # health ------------------------------------------------------------------------------------
+    def waiting_for(self, u: str) -> str:
+        """What participant ``u`` is waiting for, from the ticks the clock has seen."""
+        k = self.ticks[u]
+        if k < 0:
+            return "not seen yet"
+        if k >= self.n_ticks:
+            return "done"
+        late = [p for p in self.producers_of[u] if self.ticks[p] < k]
+        if late:
+            return "inputs from " + ", ".join(late)
+        if k >= self.published_tick + self.lead_ticks:
+            return "grant (/clock)"
+        return "stepping"
+
+    def stall_description(self) -> str:
+        laggards = [u for u, k in self.ticks.items() if k == self.completed()]
+        parts = [f"{u} at tick {self.ticks[u]} waiting for {self.waiting_for(u)}" for u in laggards]
+        return (f"sim_clock: no lockstep progress for {self.timeout_s:g} s at tick {self.completed()}: "
+                + "; ".join(parts))
+
+    def achieved_rtf(self, now: float) -> float:
+        if self.t0 is None:
+            return 0.0
+        wall = (self.t_end if self.t_end is not None else now) - self.t0
+        return (max(self.completed(), 0) * self.h_ns / NS) / wall if wall > 0 else 0.0
+
+    def wall_time_s(self, now: float) -> float:
+        if self.t0 is None:
+            return 0.0
+        return (self.t_end if self.t_end is not None else now) - self.t0
+
+    def _publish_status(self, now: float, final: bool = False) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        self._last_status = now
+        arr = DiagnosticArray()
+        set_stamp(arr.header.stamp, max(self.published_tick, 0) * self.h_ns)
+        wall = self.wall_time_s(now)
+        done = max(self.completed(), 0)
+        st = DiagnosticStatus()
+        st.name = "sim_clock"
+        st.hardware_id = "dct_mount_sim"
+        if self.error:
+            st.level, st.message = DiagnosticStatus.ERROR, self.error
+        elif final:
+            st.level, st.message = DiagnosticStatus.OK, "finished"
+        elif self.t0 is None:
+            st.level, st.message = DiagnosticStatus.OK, "waiting for participants"
+        elif self.rtf > 0 and self.overruns:
+            st.level, st.message = DiagnosticStatus.WARN, f"{self.overruns} overruns"
+        else:
+            st.level, st.message = DiagnosticStatus.OK, "running"
+        values = {
+            "sim_time_s": f"{done * self.h_ns / NS:.9g}",
+            "wall_time_s": f"{wall:.6g}",
+            "ticks": str(done),
+            "ticks_total": str(self.n_ticks),
+            "ticks_per_s": f"{done / wall:.6g}" if wall > 0 else "0",
+            "rtf_target": f"{self.rtf:g}",
+            "rtf_achieved": f"{self.achieved_rtf(now):.6g}",
+            "overruns": str(self.overruns),
+            "clock_tick": str(self.published_tick),
+            "lead_ticks": str(self.lead_ticks),
+        }
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        statuses = [st]
+        for u, k in self.ticks.items():
+            ps = DiagnosticStatus()
+            ps.name = f"lockstep/{u}"
+            ps.hardware_id = "dct_mount_sim"
+            waiting = self.waiting_for(u)
+            ps.level = DiagnosticStatus.OK if k >= 0 else DiagnosticStatus.WARN
+            ps.message = waiting
+            ps.values = [KeyValue(key="last_tick", value=str(k)),
+                         KeyValue(key="waiting_for", value=waiting),
+                         KeyValue(key="progress_topic", value=self.progress_topic[u])]
+            statuses.append(ps)
+        arr.status = statuses
+        self._status_pub.publish(arr)
+
+
+def _clock_type():
+    from rosgraph_msgs.msg import Clock
+
+    return Clock
+
+
+# ------------------------------------------------------------------------------------------------
+class StopRequest:
+    """Set by SIGINT/SIGTERM; read by :class:`LockstepLoop` at least every 0.1 s."""
+
+    def __init__(self):
+        self.signum: int | None = None
+
+    def install(self) -> None:
+        def handler(signum, _frame):
+            self.signum = signum
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, handler)
+
+
+class LockstepLoop:
+    """Run agents (participants and clocks) of one process until all finish or one fails.
+
+    Parameters
+    ----------
+    nodes : list of rclpy.node.Node
+        Nodes of this process (spun by an executor for housekeeping).
+    agents : list
+        :class:`Participant` / :class:`SimClock` objects; each has ``subscriptions``,
+        ``poll(now)``, ``finished``, ``error`` and ``exit_code``.
+    mode : str
+        ``"waitset"`` (default: one persistent rcl wait set, messages taken directly),
+        ``"executor"`` (SingleThreadedExecutor.spin_once) or ``"events"``
+        (rclpy.experimental.EventsExecutor.spin_once) — the latter two for comparison.
+    stop : StopRequest
+        Signal flag.
+    """
+
+    MAX_WAIT_S = 0.1
+    HOUSEKEEPING_S = 1.0
+    """Wall period of the executor pass for parameter services and TimeSource (a pass costs ~1 ms)."""
+
+    def __init__(self, nodes, agents, mode: str = "waitset", stop: StopRequest | None = None):
+        if mode not in ("waitset", "executor", "events"):
+            raise ValueError(f"loop: must be waitset, executor or events, got '{mode}'")
+        self.nodes = list(nodes)
+        self.agents = list(agents)
+        self.mode = mode
+        self.stop = stop or StopRequest()
+        if mode == "events":
+            from rclpy.experimental import EventsExecutor
+
+            self.executor = EventsExecutor(context=self.nodes[0].context)
+        else:
+            from rclpy.executors import SingleThreadedExecutor
+
+            self.executor = SingleThreadedExecutor(context=self.nodes[0].context)
+        for n in self.nodes:
+            self.executor.add_node(n)
+
+    def _poll_all(self) -> float | None:
+        now = time.monotonic()
+        deadline = None
+        for a in self.agents:
+            d = a.poll(now)
+            if d is not None and (deadline is None or d < deadline):
+                deadline = d
+        return deadline
+
+    def _status(self):
+        """None while running, else (exit code, error message or None)."""
+        if self.stop.signum is not None:
+            return 128 + self.stop.signum, None
+        for a in self.agents:
+            if a.error is not None:
+                return a.exit_code, a.error
+        if all(a.finished for a in self.agents):
+            return EXIT_OK, None
+        return None
+
+    def run(self) -> tuple[int, str | None]:
+        """Loop; returns ``(exit code, error message or None)``."""
+        if self.mode == "waitset":
+            return self._run_waitset()
+        return self._run_executor()
+
+    def _timeout(self, deadline) -> float:
+        if deadline is None:
+            return self.MAX_WAIT_S
+        return min(self.MAX_WAIT_S, max(0.0, deadline - time.monotonic()))
+
+    def _run_executor(self):
+        deadline = self._poll_all()
+        while True:
+            st = self._status()
+            if st is not None:
+                return st
+            self.executor.spin_once(timeout_sec=self._timeout(deadline))
+            deadline = self._poll_all()
+
+    def _run_waitset(self):
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        context = self.nodes[0].context
+        pairs = [(sub, handler) for a in self.agents for sub, handler in a.subscriptions]
+        with ExitStack() as stack:
+            handles = []
+            for sub, _h in pairs:
+                stack.enter_context(sub.handle)
+                handles.append(sub.handle)
+            stack.enter_context(context.handle)
+            by_ptr = {h.pointer: (h, sub.msg_type, sub.raw, handler)
+                      for h, (sub, handler) in zip(handles, pairs, strict=True)}
+            ws = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, context.handle)
+            deadline = self._poll_all()
+            next_housekeeping = time.monotonic() + self.HOUSEKEEPING_S
+            while True:
+                st = self._status()
+                if st is not None:
+                    return st
+                ws.clear_entities()
+                for h in handles:
+                    ws.add_subscription(h)
+                ws.wait(int(self._timeout(deadline) * 1e9))
+                for ptr in ws.get_ready_entities("subscription"):
+                    h, msg_type, raw, handler = by_ptr[ptr]
+                    while True:
+                        taken = h.take_message(msg_type, raw)
+                        if taken is None:
+                            break
+                        handler(taken[0])
+                deadline = self._poll_all()
+                now = time.monotonic()
+                if now >= next_housekeeping:
+                    next_housekeeping = now + self.HOUSEKEEPING_S
+                    for _ in range(3):  # parameter services, TimeSource /clock, graph events
+                        self.executor.spin_once(timeout_sec=0.0)
+                    deadline = self._poll_all()

@@ -1,0 +1,228 @@
+"""Shared parameter handling and ``main`` plumbing of the node set (no physics here).
+
+Every node declares the *common* parameters (:data:`COMMON_PARAMS`), loads the configuration
+through the backend, and validates; bad values raise :class:`ParamError` whose one-line
+message is printed as ``<node>: <message>`` before anything runs (exit code 2).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.exceptions import InvalidParameterTypeException, ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from .. import backend as B
+from .. import lockstep as L
+from .. import topics as T
+
+
+def physical_ns(t_s) -> int:
+    """Stamp in integer nanoseconds for a physical time ``t_s`` in seconds (rounded)."""
+    return int(round(float(t_s) * 1e9))
+
+
+class ParamError(ValueError):
+    """Invalid parameter; the message is one line and names the parameter."""
+
+
+#: name -> (default, description). ``Parameter.Type.STRING_ARRAY`` marks an unset string array.
+COMMON_PARAMS: dict[str, tuple[object, str]] = {
+    "scenario": ("start", "scenario name (config/scenarios/NAME.yaml) or path to a scenario YAML"),
+    "vehicle_config": ("", "alternative vehicle YAML ('' = config/vehicle.yaml)"),
+    "set": (Parameter.Type.STRING_ARRAY, "KEY=VALUE overrides, e.g. ['scenario.duration_s=0.5']"),
+    "no_mount": (False, "rigid-mount variant (powertrain fixed to the body)"),
+    "h_comm_s": (0.0, "communication step in s (0 = cosim.h_comm_s of the config)"),
+    "backend": (B.DEFAULT_BACKEND, "module giving load_config and build_units"),
+    "timeout_s": (10.0, "wall seconds without lockstep progress before failing"),
+    "lead_ticks": (50, "how many ticks a participant may run ahead of /clock (1 = clock-gated)"),
+    "clock_period_ticks": (10, "sim_clock publishes /clock every this many ticks"),
+    "loop": ("waitset", "wait loop: waitset | executor | events"),
+}
+
+PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
+    "results_dir": ("", "write <results_dir>/<unit>.npz (all output ports, every tick) at the end"),
+    "human_period_ticks": (1, "publish the human-facing topics every this many ticks"),
+    "human_topics": ("auto", "human-facing topics: auto (only while someone subscribes) | always | off"),
+}
+
+CLOCK_PARAMS: dict[str, tuple[object, str]] = {
+    "rtf": (0.0, "target real-time factor (1.0 = wall real time, 0 = free-running)"),
+    "status_period_s": (0.5, "wall period of /sim/status in s"),
+    "wait_for_subscribers": (Parameter.Type.STRING_ARRAY, "topics that need a subscriber before tick 0"),
+    "linger_s": (0.5, "keep publishing the final /clock this long (wall s)"),
+    "external": (Parameter.Type.STRING_ARRAY, "participants run by outside nodes (followed on their port topic)"),
+    "start_delay_s": (0.0, "wall s between all participants (and subscribers) present and the grant of tick 0"),
+    "summary_file": ("", "write the run summary (ticks, wall time, achieved rtf, overruns) as JSON here"),
+}
+
+
+def declare(node: Node, table: dict) -> dict:
+    """Declare the parameters of ``table`` on ``node``; return name -> value (type-checked)."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    values = {}
+    for name, (default, text) in table.items():
+        try:
+            p = node.declare_parameter(name, default, ParameterDescriptor(description=text))
+        except (InvalidParameterTypeException, ParameterException) as exc:
+            given = node._parameter_overrides.get(name)
+            got = given.value if given is not None else "?"
+            want = default.name.lower() if isinstance(default, Parameter.Type) else type(default).__name__
+            raise ParamError(f"{name}: expected {want}, got {got!r}") from exc
+        v = p.value
+        if default is Parameter.Type.STRING_ARRAY:
+            v = list(v) if v is not None else []
+        values[name] = v
+    return values
+
+
+def validate_common(v: dict) -> None:
+    if not v["scenario"]:
+        raise ParamError("scenario: must not be empty")
+    if v["timeout_s"] <= 0:
+        raise ParamError(f"timeout_s: must be > 0, got {v['timeout_s']}")
+    if not 1 <= v["clock_period_ticks"] <= 100:
+        raise ParamError(f"clock_period_ticks: must be in 1..100, got {v['clock_period_ticks']}")
+    if not v["clock_period_ticks"] <= v["lead_ticks"] <= T.PORT_QOS_DEPTH // 2:
+        raise ParamError(f"lead_ticks: must be in clock_period_ticks ({v['clock_period_ticks']}).."
+                         f"{T.PORT_QOS_DEPTH // 2}, got {v['lead_ticks']}")
+    if v["loop"] not in ("waitset", "executor", "events"):
+        raise ParamError(f"loop: must be waitset, executor or events, got '{v['loop']}'")
+    for item in v["set"]:
+        if "=" not in item:
+            raise ParamError(f"set: '{item}' is not KEY=VALUE")
+
+
+def load_backend(v: dict):
+    """(config, units, n_ticks) from the common parameters; ParamError on any bad input."""
+    try:
+        be = B.get_backend(v["backend"])
+        config, units = B.load(be, v["scenario"], v["set"], v["no_mount"], v["vehicle_config"], v["h_comm_s"])
+        B.check_topology(units)
+        n = B.n_ticks(config, be)
+    except B.BackendError as exc:
+        raise ParamError(str(exc)) from None
+    return config, units, n
+
+
+def use_sim_time(node: Node) -> None:
+    """Turn ``use_sim_time`` on unless the user set it explicitly."""
+    if "use_sim_time" not in node._parameter_overrides:
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+
+
+class ParticipantNode(Node):
+    """Node owning one unit: declares parameters, creates the :class:`~..lockstep.Participant`.
+
+    Subclasses set :attr:`UNIT` and may implement :meth:`make_human` / :meth:`publish_human`
+    to re-publish outputs on the human-facing topics (conversion only).
+    """
+
+    UNIT = ""
+
+    def __init__(self, node_name: str | None = None, **kwargs):
+        super().__init__(node_name or self.UNIT, **kwargs)
+        use_sim_time(self)
+        self.params = declare(self, COMMON_PARAMS)
+        self.params.update(declare(self, PARTICIPANT_PARAMS))
+        validate_common(self.params)
+        if self.params["human_topics"] not in ("auto", "always", "off"):
+            raise ParamError(f"human_topics: must be auto, always or off, got '{self.params['human_topics']}'")
+        if self.params["human_period_ticks"] < 1:
+            raise ParamError(f"human_period_ticks: must be >= 1, got {self.params['human_period_ticks']}")
+        self.config, self.units, self.n_ticks = load_backend(self.params)
+        if self.UNIT not in self.units:
+            raise ParamError(f"backend '{self.params['backend']}' has no unit '{self.UNIT}'")
+        unit = self.units[self.UNIT]
+        # topic names: topics.<port> for every port this node reads or writes, topics.<key> per
+        # human-facing topic; defaults from dct_mount_sim.ros.topics (remapping works as well)
+        ports = T.port_table(self.units)
+        table = {}
+        for ot in [ports[s.name] for s in unit.inputs] + T.output_topics(self.UNIT, unit.outputs):
+            table[f"topics.{ot.key}"] = (ot.topic, f"topic of ports {', '.join(p for p, _o, _s in ot.ports)}")
+        for h in T.human_topics_of(self.UNIT):
+            assert f"topics.{h.key}" not in table, f"human topic key {h.key} collides with a port name"
+            table[f"topics.{h.key}"] = (h.topic, h.description)
+        names = declare(self, table)
+        for key, topic in names.items():
+            if not topic:
+                raise ParamError(f"{key}: must be a topic name, got '{topic}'")
+        self.topic_names = {k.split(".", 1)[1]: t for k, t in names.items()}
+        self._human_pubs = []
+        mode = self.params["human_topics"]
+        if mode != "off":
+            self.make_human()
+        period = self.params["human_period_ticks"]
+        n_last = self.n_ticks
+        active = [mode == "always"]
+        pubs = self._human_pubs
+
+        def on_outputs(k, out):
+            if mode == "auto" and k % 100 == 0:  # re-check for subscribers every 100 ticks
+                active[0] = any(p.get_subscription_count() > 0 for p in pubs)
+            if active[0] and (k % period == 0 or k == n_last):
+                self.publish_human(k, out)
+
+        self.participant = L.Participant(
+            self, self.UNIT, self.config, self.units, self.n_ticks, timeout_s=self.params["timeout_s"],
+            lead_ticks=self.params["lead_ticks"], results_dir=self.params["results_dir"],
+            topic_names=self.topic_names,
+            on_outputs=on_outputs, progress_period_ticks=self.params["clock_period_ticks"])
+        self.h_ns = self.participant.h_ns
+
+    def human_publisher(self, key: str):
+        """Publisher of human-facing topic ``key`` (name from parameter ``topics.<key>``)."""
+        h = T.HUMAN_BY_KEY[key]
+        pub = self.create_publisher(T.message_class(h.type_name), self.topic_names[key], T.human_qos())
+        self._human_pubs.append(pub)
+        return pub
+
+    def make_human(self) -> None:
+        """Create the human-facing publishers (none by default)."""
+
+    def publish_human(self, k: int, outputs: dict) -> None:
+        """Publish the human-facing topics for stamp ``k * h`` (nothing by default)."""
+
+
+def run_main(factories, args=None, what: str = "") -> int:
+    """Init rclpy, build nodes with ``factories`` (callables -> node), run the lockstep loop.
+
+    Returns the process exit code: 0 finished, 2 bad parameter, 3 lockstep failure, 4 unit
+    failure, 128 + signal number when stopped by SIGINT/SIGTERM.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = L.StopRequest()
+    stop.install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    nodes = []
+    code = 0
+    try:
+        try:
+            for f in factories:
+                nodes.append(f())
+        except ParamError as exc:
+            print(f"{what or 'node'}: {exc}", file=sys.stderr, flush=True)
+            return L.EXIT_CONFIG
+        agents = [getattr(n, "participant", None) or n.clock for n in nodes]
+        loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop)
+        code, error = loop.run()
+        if error:
+            print(f"{what or nodes[0].get_name()}: error: {error}", file=sys.stderr, flush=True)
+        return code
+    finally:
+        for n in nodes:
+            try:
+                n.destroy_node()
+            except Exception:  # noqa: BLE001 - best effort at shutdown
+                pass
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def exit_main(factories, args=None, what: str = "") -> None:
+    """``sys.exit(run_main(...))`` for ``if __name__ == '__main__'`` blocks."""
+    sys.exit(run_main(factories, args, what))

@@ -1,0 +1,40 @@
+"""``engine`` node: steps the engine unit; publishes ``/engine/torque``.
+
+Inputs ``crank_state`` (driveline bundle) and ``throttle_command`` (``/engine/torque_request``);
+outputs ``torque_waveform``, ``shaking_waveform``, ``engine_state`` in the bundle
+``/cosim/engine/outputs``. ``engine_state`` = [t s, torque N*m, mean torque N*m, speed rad/s]
+is re-published as ``/engine/torque`` (names [engine, engine_mean], velocity rad/s, effort
+N*m), stamped with its own time t.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cdr import JointStateCodec
+from .base import ParticipantNode, exit_main, physical_ns
+
+
+class EngineNode(ParticipantNode):
+    """Participant node of the ``engine`` unit."""
+
+    UNIT = "engine"
+
+    def make_human(self) -> None:
+        self._torque_pub = self.human_publisher("engine_torque")
+        self._torque = JointStateCodec(("engine", "engine_mean"), (0, 2, 2))
+
+    def publish_human(self, k: int, outputs: dict) -> None:
+        t, torque, mean, speed = outputs["engine_state"][:4]
+        self._torque_pub.publish(self._torque.encode(
+            physical_ns(t), (), np.array([speed, speed]), np.array([torque, mean])))
+
+
+def main(args=None) -> int:
+    from .base import run_main
+
+    return run_main([EngineNode], args, "engine")
+
+
+if __name__ == "__main__":
+    exit_main([EngineNode], None, "engine")

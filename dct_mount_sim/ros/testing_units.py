@@ -1,0 +1,195 @@
+"""Physics-free stand-in units with the real node set's unit names and ports (no rclpy).
+
+Used by the ROS tests and by the middleware-floor benchmark as the backend
+``dct_mount_sim.ros.testing_units``. Each unit keeps a small state vector and mixes its inputs
+with cheap, deterministic, order-sensitive float64 arithmetic, so any dropped, repeated or
+reordered tick changes the outputs. Element 0 of every output port is a *time marker*
+``k * h_comm_s`` (s), like the time stamp that leads the real units' state ports: ``k`` is 0 for
+the initial outputs and ``n + 1`` after tick ``n``. Every unit checks that the markers of its
+inputs equal ``n * h_comm_s`` at its tick ``n`` and raises ``RuntimeError`` otherwise. Port
+names and sizes are those of :mod:`dct_mount_sim.cosim.units`.
+
+Configuration: :func:`load_config` accepts any scenario name of ``config/scenarios`` plus
+``dummy``, and the overrides ``scenario.duration_s`` (s, default 0.2), ``cosim.h_comm_s``
+(s, default 1e-3), ``cosim.waveform_samples`` (default 21) and ``dummy.work`` (extra
+``sin`` evaluations per step, default 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from dct_mount_sim.cosim.unit import PortSpec, Unit, UnitState
+
+
+@dataclass(frozen=True)
+class DummyCosim:
+    h_comm_s: float = 1e-3
+    waveform_samples: int = 21
+
+
+@dataclass(frozen=True)
+class DummyScenario:
+    name: str = "dummy"
+    duration_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class DummyConfig:
+    cosim: DummyCosim
+    scenario: DummyScenario
+    mount_mode: str = "6dof"
+    work: int = 0
+
+
+_KNOWN_SCENARIOS = ("dummy", "start", "shift", "tip_in_out")
+
+
+def load_config(scenario: str, overrides=(), no_mount: bool = False, vehicle_path=None) -> DummyConfig:
+    """Build a :class:`DummyConfig`; raises ``ValueError`` with a one-line message on bad input."""
+    if scenario not in _KNOWN_SCENARIOS:
+        known = ", ".join(_KNOWN_SCENARIOS)
+        raise ValueError(f"scenario: unknown scenario '{scenario}' (available: {known})")
+    if vehicle_path:
+        raise ValueError(f"vehicle_config: the testing backend takes no vehicle file, got {vehicle_path}")
+    cosim, scen, work = DummyCosim(), DummyScenario(name=scenario), 0
+    for text in overrides:
+        key, sep, raw = str(text).partition("=")
+        key = key.strip()
+        if not sep:
+            raise ValueError(f"--set {text}: expected KEY=VALUE")
+        try:
+            if key == "scenario.duration_s":
+                scen = replace(scen, duration_s=float(raw))
+            elif key == "cosim.h_comm_s":
+                cosim = replace(cosim, h_comm_s=float(raw))
+            elif key == "cosim.waveform_samples":
+                cosim = replace(cosim, waveform_samples=int(raw))
+            elif key == "dummy.work":
+                work = int(raw)
+            else:
+                raise KeyError(key)
+        except KeyError:
+            raise ValueError(f"{key}: unknown key") from None
+        except ValueError:
+            raise ValueError(f"--set {key}: cannot parse value {raw!r}") from None
+    if not cosim.h_comm_s > 0:
+        raise ValueError(f"cosim.h_comm_s: must be > 0, got {cosim.h_comm_s}")
+    if not scen.duration_s > 0:
+        raise ValueError(f"scenario.duration_s: must be > 0, got {scen.duration_s}")
+    if cosim.waveform_samples < 2:
+        raise ValueError(f"cosim.waveform_samples: must be >= 2, got {cosim.waveform_samples}")
+    return DummyConfig(cosim=cosim, scenario=scen, mount_mode="rigid" if no_mount else "6dof", work=work)
+
+
+class _DummyUnit(Unit):
+    """Order-sensitive mixer; see the module docstring."""
+
+    coeff: float = 1.0
+
+    def __init__(self, config: DummyConfig):
+        super().__init__(config.cosim.h_comm_s)
+        self.work = int(config.work)
+
+    def initial_state(self) -> UnitState:
+        return UnitState(x=np.array([0.1 * self.coeff, -0.2, 0.3]), discrete={"mode": 0})
+
+    def _emit(self, x: np.ndarray, marker: int) -> dict[str, np.ndarray]:
+        out = {}
+        for j, spec in enumerate(self.outputs):
+            v = np.empty(spec.size)
+            v[0] = marker * self.h_comm_s
+            if spec.size > 1:
+                idx = np.arange(1, spec.size, dtype=float)
+                v[1:] = np.sin(x[0] + 0.1 * idx * x[1] + 0.01 * j) * (1.0 + x[2])
+            out[spec.name] = v
+        return out
+
+    def initial_outputs(self, state: UnitState) -> dict[str, np.ndarray]:
+        return self._emit(state.x, 0)
+
+    def step(self, state: UnitState, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        self.check_inputs(inputs)
+        n = state.tick
+        acc = 0.0
+        for j, spec in enumerate(self.inputs):
+            v = inputs[spec.name]
+            if v[0] != n * self.h_comm_s:
+                raise RuntimeError(
+                    f"{self.name}: input '{spec.name}' carries time marker {v[0]!r} at tick {n} "
+                    "(dropped, repeated or reordered tick)")
+            acc = acc * 0.5 + float(np.sum(v[1:] * (1.0 + 0.01 * j))) if v.size > 1 else acc + 1e-3 * j
+        x = state.x
+        s = 0.0
+        for i in range(self.work):
+            s += math.sin(s + i)
+        x[0] = 0.95 * x[0] + 0.01 * math.sin(acc + 0.3 * x[1]) + 0.0 * s
+        x[1] = 0.9 * x[1] + 0.05 * math.cos(x[0] * self.coeff)
+        x[2] = 0.5 * math.tanh(x[2] + 0.001 * acc)
+        state.tick = n + 1
+        return self._emit(x, n + 1)
+
+
+def _ports(*items):
+    return tuple(PortSpec(name, size) for name, size in items)
+
+
+def build_units(config: DummyConfig) -> dict[str, Unit]:
+    """The five stand-in units with the real port names and sizes (W = waveform samples)."""
+    w = int(config.cosim.waveform_samples)
+
+    class Engine(_DummyUnit):
+        name, coeff = "engine", 1.1
+        inputs = _ports(("crank_state", 4), ("throttle_command", 1))
+        outputs = _ports(("torque_waveform", w), ("shaking_waveform", w), ("engine_state", 4))
+
+    class Driveline(_DummyUnit):
+        name, coeff = "driveline", 1.3
+        inputs = _ports(("torque_waveform", w), ("clutch_command", 2), ("gear_command", 2),
+                        ("wheel_state", 4))
+        outputs = _ports(("crank_state", 4), ("reaction_waveform", 3 * w), ("joint_states", 46),
+                         ("clutch_states", 12), ("gear_state", 3))
+
+    class MountVehicle(_DummyUnit):
+        name, coeff = "mount_vehicle", 0.7
+        inputs = _ports(("reaction_waveform", 3 * w), ("shaking_waveform", w))
+        outputs = _ports(("wheel_state", 4), ("vehicle_state", 6), ("mount_forces", 10), ("mount_total", 7),
+                         ("powertrain_state", 13))
+
+    class ShiftController(_DummyUnit):
+        name, coeff = "shift_controller", 0.9
+        inputs = _ports(("crank_state", 4), ("clutch_states", 12), ("wheel_state", 4), ("driver_command", 2))
+        outputs = _ports(("clutch_command", 2), ("gear_command", 2), ("throttle_command", 1))
+
+    class Driver(_DummyUnit):
+        name, coeff = "driver", 0.5
+        inputs = ()
+        outputs = _ports(("driver_command", 2))
+
+    return {cls.name: cls(config) for cls in (Engine, Driveline, MountVehicle, ShiftController, Driver)}
+
+
+def run_reference(units: dict[str, Unit], n_ticks: int) -> dict[str, dict[str, np.ndarray]]:
+    """Plain Jacobi loop over ``units`` (no ROS): ``{unit: {port: array (n_ticks + 1, size)}}``.
+
+    Row ``k`` holds the value stamped ``k * h_comm_s`` on the port topic (row 0 = initial
+    outputs, row ``n + 1`` = outputs of tick ``n``), the layout of the nodes' results files.
+    """
+    states = {name: u.initial_state() for name, u in units.items()}
+    current = {}
+    for name, u in units.items():
+        current.update(u.initial_outputs(states[name]))
+    rows = {name: {s.name: [np.array(current[s.name], dtype=float)] for s in u.outputs}
+            for name, u in units.items()}
+    for _ in range(n_ticks):
+        new = {}
+        for name, u in units.items():
+            out = u.step(states[name], {s.name: current[s.name] for s in u.inputs})
+            new.update(out)
+            for s in u.outputs:
+                rows[name][s.name].append(np.array(out[s.name], dtype=float))
+        current = new
+    return {name: {p: np.vstack(v) for p, v in ports.items()} for name, ports in rows.items()}

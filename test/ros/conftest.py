@@ -1,0 +1,65 @@
+"""Fixtures of the ROS tier: one ROS domain per test, launch helpers, reference runs."""
+
+from __future__ import annotations
+
+import fcntl
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+LOCK_DIR = Path("/tmp/dct_mount_sim_ros_test_domains")
+DOMAINS = range(1, 60)  # 60..99 belong to the recording tests
+TESTING = "dct_mount_sim.ros.testing_units"
+
+
+@pytest.fixture
+def domain_id(monkeypatch):
+    """A ROS_DOMAIN_ID no other test on this machine holds (flock on /tmp), localhost discovery."""
+    LOCK_DIR.mkdir(exist_ok=True)
+    ids = list(DOMAINS)
+    random.shuffle(ids)
+    for d in ids:
+        f = open(LOCK_DIR / f"{d}.lock", "w")  # noqa: SIM115 - held for the test
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        try:
+            yield d
+        finally:
+            f.close()
+        return
+    pytest.skip("no free ROS domain id")
+
+
+def assert_bit_identical(results_dir: Path, reference: dict, rows=slice(None)) -> None:
+    """Each node's results file equals ``reference`` ({unit: {port: array}}) bit for bit."""
+    for unit, ports in reference.items():
+        with np.load(Path(results_dir) / f"{unit}.npz") as d:
+            for port, ref in ports.items():
+                got = d[port][rows]
+                assert got.shape == ref.shape, f"{unit}.{port}: shape {got.shape} != {ref.shape}"
+                assert np.array_equal(got.view(np.int64), ref.view(np.int64)), f"{unit}.{port} differs"
+
+
+def dummy_reference(overrides) -> dict:
+    """Reference outputs of the testing units, rows = stamps 0..N (as in the results files)."""
+    from dct_mount_sim.ros import backend as B
+    from dct_mount_sim.ros import testing_units as tu
+
+    cfg = tu.load_config("dummy", list(overrides))
+    return tu.run_reference(tu.build_units(cfg), B.n_ticks(cfg))
+
+
+def wait_or_stop(handle, timeout: float):
+    """handle.wait with a generous bound (avoid hangs); stops the run if it did not end."""
+    rc = handle.wait(timeout=timeout)
+    if rc is None:
+        handle.stop()
+        pytest.fail(f"run did not end within {timeout} s; error: {handle.error}")
+    return rc

@@ -1,0 +1,68 @@
+"""The hand-written CDR codecs agree with rclpy's (de)serialisation of the standard types."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.mark.parametrize("names,sizes,frame", [
+    ((), (3, 0, 0), ""), (("clutch1", "clutch2"), (0, 0, 2), "ab"), (("throttle",), (1, 0, 0), "xyz"),
+    (tuple("abcdefghijklmno"), (15, 15, 15), "vehicle"), ((), (0, 0, 0), ""),
+    (("engine", "engine_mean"), (0, 2, 2), ""),
+])
+def test_joint_state_roundtrip(names, sizes, frame):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    from dct_mount_sim.ros import cdr
+
+    rng = np.random.default_rng(len(names) + sum(sizes))
+    arrays = [rng.standard_normal(s) for s in sizes]
+    arrays[0][:1] = [np.nextafter(1.0, 2.0)] if sizes[0] else []
+    ns = 987_654_321_012
+    data = cdr.JointStateCodec(names, sizes, frame).encode(ns, *arrays)
+    msg = deserialize_message(data, JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(ns, 10**9)
+    assert msg.header.frame_id == frame and list(msg.name) == list(names)
+    for field, a in zip(("position", "velocity", "effort"), arrays, strict=True):
+        assert np.array_equal(np.array(getattr(msg, field)).view(np.int64), a.view(np.int64))
+    # and our decoder reads rclpy's serialisation
+    ref = JointState()
+    ref.header.stamp.sec, ref.header.stamp.nanosec = divmod(ns, 10**9)
+    ref.header.frame_id, ref.name = frame, list(names)
+    ref.position, ref.velocity, ref.effort = (a.tolist() for a in arrays)
+    stamp, got_names, *got = cdr.decode_joint_state(serialize_message(ref))
+    assert stamp == ns and got_names == list(names)
+    for g, a in zip(got, arrays, strict=True):
+        assert np.array_equal(g, a)
+
+
+def test_stamped_codecs():
+    from geometry_msgs.msg import AccelStamped, Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from dct_mount_sim.ros import cdr
+
+    rng = np.random.default_rng(3)
+    v = rng.standard_normal(3)
+    m = deserialize_message(cdr.StampedCodec("vehicle", 3).encode(1_500_000_000, v), Vector3Stamped)
+    assert m.header.frame_id == "vehicle" and (m.header.stamp.sec, m.header.stamp.nanosec) == (1, 500_000_000)
+    assert [m.vector.x, m.vector.y, m.vector.z] == v.tolist()
+    v = rng.standard_normal(6)
+    for cls, get in ((WrenchStamped, lambda m: [m.wrench.force.x, m.wrench.torque.z]),
+                     (AccelStamped, lambda m: [m.accel.linear.x, m.accel.angular.z])):
+        m = deserialize_message(cdr.StampedCodec("vehicle", 6).encode(5, v), cls)
+        assert get(m) == [v[0], v[5]]
+    v = rng.standard_normal(cdr.ODOM_DOUBLES)
+    m = deserialize_message(cdr.StampedCodec("odom", cdr.ODOM_DOUBLES, ("vehicle",)).encode(7, v), Odometry)
+    assert m.child_frame_id == "vehicle" and m.header.frame_id == "odom"
+    assert m.pose.pose.position.x == v[0] and m.pose.pose.orientation.w == v[6]
+    assert m.pose.covariance[35] == v[42] and m.twist.twist.linear.x == v[43] and m.twist.covariance[35] == v[-1]
+    c = deserialize_message(cdr.encode_clock(3_000_000_007), Clock)
+    assert (c.clock.sec, c.clock.nanosec) == (3, 7)
+    assert cdr.decode_stamp(cdr.encode_clock(3_000_000_007)) == 3_000_000_007

@@ -1,0 +1,59 @@
+"""Lockstep over ROS with the physics-free testing units: no tick dropped or repeated,
+bit-identical to the plain Jacobi loop, in every process layout and gating mode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import TESTING, assert_bit_identical, dummy_reference, wait_or_stop
+
+from dct_mount_sim.launch import start
+
+pytestmark = pytest.mark.ros
+
+OVERRIDES = ["scenario.duration_s=0.3"]
+
+
+def _markers_ok(results_dir, n_ticks: int, h: float) -> None:
+    """Column 0 of every port is the time marker k*h: rows 0..N, each exactly once."""
+    for unit in ("engine", "driveline", "mount_vehicle", "shift_controller", "driver"):
+        with np.load(results_dir / f"{unit}.npz") as d:
+            for port in d.files:
+                if port in ("t_s", "h_comm_s"):
+                    continue
+                col = d[port][:, 0]
+                assert col.shape == (n_ticks + 1,)
+                assert np.array_equal(col, np.arange(n_ticks + 1) * h), f"{unit}.{port}: tick sequence broken"
+
+
+@pytest.mark.parametrize("single_process", [False, True], ids=["multi_process", "single_process"])
+def test_lockstep_bit_identical_no_drop_no_repeat(domain_id, single_process):
+    h = start("dummy", backend=TESTING, overrides=OVERRIDES, record=False, domain_id=domain_id,
+              single_process=single_process, keep_run_dir=True, timeout_s=30.0)
+    rc = wait_or_stop(h, 120)
+    assert rc == 0, h.error
+    ref = dummy_reference(OVERRIDES)
+    assert_bit_identical(h.results_dir, ref)
+    _markers_ok(h.results_dir, 300, 1e-3)
+    assert h.result["ticks_per_s"] > 0
+
+
+def test_clock_gated_mode_is_identical(domain_id):
+    """lead_ticks = clock_period_ticks = 1: every tick waits for /clock (classic lockstep)."""
+    ov = ["scenario.duration_s=0.1"]
+    h = start("dummy", backend=TESTING, overrides=ov, record=False, domain_id=domain_id, single_process=True,
+              lead_ticks=1, clock_period_ticks=1, keep_run_dir=True, timeout_s=30.0)
+    assert wait_or_stop(h, 120) == 0, h.error
+    assert_bit_identical(h.results_dir, dummy_reference(ov))
+
+
+def test_rtf_pacing_reports_status(domain_id):
+    """rtf = 1: the run takes about its sim time of wall time; the clock reports achieved rtf."""
+    ov = ["scenario.duration_s=0.5"]
+    h = start("dummy", backend=TESTING, overrides=ov, record=False, domain_id=domain_id, single_process=True,
+              rtf=1.0, keep_run_dir=True, timeout_s=30.0)
+    assert wait_or_stop(h, 120) == 0, h.error
+    r = h.result
+    assert 0.0 < r["rtf"] <= 1.05  # never faster than asked (pacing), small rounding allowance
+    assert r["overruns"] is not None
+    assert_bit_identical(h.results_dir, dummy_reference(ov))
