@@ -491,16 +491,21 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
 
 
 def format_metrics(result: dict) -> str:
-    """The metric table printed at the end of a run."""
+    """The run summary and metric table printed at the end of a run."""
     rows = [("scenario", result.get("scenario")), ("mount", result.get("mount")),
             ("sim_time_s", result.get("sim_time_s")), ("wall_time_s", result.get("wall_time_s")),
-            ("rtf", result.get("rtf")), ("recording", result.get("recording"))]
-    for k, v in (result.get("metrics") or {}).items():
-        rows.append((k, v))
-    width = max(len(str(k)) for k, _ in rows)
-    out = []
-    for k, v in rows:
-        if isinstance(v, float):
-            v = f"{v:.6g}"
-        out.append(f"{str(k):<{width}}  {v}")
+            ("rtf", result.get("rtf")), ("ticks_per_s", result.get("ticks_per_s")),
+            ("recording", result.get("recording"))]
+    width = max(len(k) for k, _ in rows)
+    out = [f"{k:<{width}}  {f'{v:.6g}' if isinstance(v, float) else v}" for k, v in rows]
+    metrics = result.get("metrics") or {}
+    if metrics:
+        try:
+            from dct_mount_sim.metrics import format_table
+
+            out += ["", format_table(metrics, "jerk metrics")]
+        except (ImportError, KeyError, TypeError, ValueError):
+            out += [f"{k}: {v}" for k, v in metrics.items()]
+    if result.get("metrics_error"):
+        out.append(f"metrics: {result['metrics_error']}")
     return "\n".join(out)

@@ -77,6 +77,19 @@ class JointStateCodec:
             self.offsets.append((w.doubles(size) if size else len(w.buf), size))
         self._template = bytes(w.buf)
 
+    def decode_fast(self, data: bytes, which: int):
+        """``(stamp ns, array)`` of ``data`` if it has exactly this codec's layout, else None.
+
+        ``which`` = 0, 1, 2 for position, velocity, effort. A message from another writer
+        (other names, frame id or array lengths) returns None: use :func:`decode_joint_state`.
+        """
+        t = self._template
+        off, size = self.offsets[which]
+        if len(data) != len(t) or data[12:off] != t[12:off]:
+            return None
+        sec, nsec = _STAMP.unpack_from(data, 4)
+        return sec * NS + nsec, np.frombuffer(data, dtype="<f8", count=size, offset=off).astype(np.float64)
+
     def encode(self, ns: int, *arrays) -> bytes:
         """Bytes of the message stamped ``ns`` (int nanoseconds) with float64 ``arrays``
         for position, velocity, effort (omit trailing empty ones)."""

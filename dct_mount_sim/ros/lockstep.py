@@ -184,14 +184,21 @@ class Participant:
         buf = self._in_buf[i]
         field, size, producer = ot.field, ot.size, ot.unit
         slot = 2 if field == "position" else 4
+        # the layout our own producers write; anything else goes through the generic decoder
+        fast = cdr.JointStateCodec(ot.names, (size, 0, 0) if field == "position" else (0, 0, size))
+        which = 0 if field == "position" else 2
 
         def handler(data: bytes):
-            try:
-                decoded = cdr.decode_joint_state(data)
-            except (ValueError, IndexError, UnicodeDecodeError) as exc:
-                self._fail(f"{self.name}: malformed JointState on {topic} (from {producer}): {exc}")
-                return
-            ns = decoded[0]
+            quick = fast.decode_fast(data, which)
+            if quick is not None:
+                ns, v = quick
+            else:
+                try:
+                    decoded = cdr.decode_joint_state(data)
+                except (ValueError, IndexError, UnicodeDecodeError) as exc:
+                    self._fail(f"{self.name}: malformed JointState on {topic} (from {producer}): {exc}")
+                    return
+                ns, v = decoded[0], decoded[slot]
             k, rem = divmod(ns, h)
             if rem:
                 self._fail(f"{self.name}: message on {topic} (from {producer}) has stamp "
@@ -205,7 +212,6 @@ class Participant:
                 self._fail(f"{self.name}: dropped tick on {topic} (from {producer}): "
                            f"got stamp of tick {k}, expected {expected}")
                 return
-            v = decoded[slot]
             if v.shape != (size,):
                 self._fail(f"{self.name}: message on {topic} (from {producer}) has "
                            f"{v.size} values in '{field}', expected {size}")

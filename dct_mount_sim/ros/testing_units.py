@@ -35,6 +35,7 @@ class DummyCosim:
 class DummyScenario:
     name: str = "dummy"
     duration_s: float = 0.2
+    events: tuple = ()
 
 
 @dataclass(frozen=True)

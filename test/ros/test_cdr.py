@@ -66,3 +66,15 @@ def test_stamped_codecs():
     c = deserialize_message(cdr.encode_clock(3_000_000_007), Clock)
     assert (c.clock.sec, c.clock.nanosec) == (3, 7)
     assert cdr.decode_stamp(cdr.encode_clock(3_000_000_007)) == 3_000_000_007
+
+
+def test_fast_decode_only_accepts_its_own_layout():
+    from dct_mount_sim.ros import cdr
+
+    c = cdr.JointStateCodec(("clutch1", "clutch2"), (0, 0, 2))
+    v = np.array([1.5, -2.25])
+    ns, got = c.decode_fast(c.encode(42, (), (), v), 2)
+    assert ns == 42 and np.array_equal(got, v)
+    other = cdr.JointStateCodec(("c1", "c2"), (0, 0, 2)).encode(42, (), (), v)
+    assert c.decode_fast(other, 2) is None
+    assert cdr.JointStateCodec((), (3, 0, 0)).decode_fast(cdr.JointStateCodec((), (2, 0, 0)).encode(1, v), 0) is None

@@ -210,8 +210,8 @@ def run_main(factories, args=None, what: str = "") -> int:
         agents = [getattr(n, "participant", None) or n.clock for n in nodes]
         loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop)
         code, error = loop.run()
-        if error:
-            print(f"{what or nodes[0].get_name()}: error: {error}", file=sys.stderr, flush=True)
+        if error:  # already names the participant / sim_clock
+            print(f"error: {error}", file=sys.stderr, flush=True)
         return code
     finally:
         for n in nodes:

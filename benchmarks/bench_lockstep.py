@@ -1,0 +1,109 @@
+"""Lockstep throughput of the ROS node set (prints figures; not a timed test).
+
+Runs the launcher (:func:`dct_mount_sim.launch.start`) free-running (rtf 0) at the configured
+communication step (1 ms by default) in several layouts and reports ticks per wall second of
+the lockstep phase (from sim_clock's summary: first grant to last tick), i.e. without process
+start-up:
+
+* ``real``: the real units (physics), one process per node, with and without recording;
+* ``floor``: the physics-free testing units (same nodes, ports, sizes, topics), the
+  middleware floor of the same topology;
+* single-process variants, the clock-gated variant (``lead_ticks = clock_period_ticks = 1``,
+  two message hops per tick) and, with ``--loops``, the executor-based wait loops.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_lockstep.py [--duration 2.0] [--repeat 3] [--quick] [--loops]
+
+The machine is shared and noisy: each case runs ``--repeat`` times and the best and median
+figures are printed. Real time at 1 ms is 1000 ticks/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from dct_mount_sim.launch import LaunchError, start  # noqa: E402
+
+TESTING = "dct_mount_sim.ros.testing_units"
+
+
+def run_case(label: str, repeat: int, duration: float, domain: int, backend: str = "dct_mount_sim",
+             record: bool = False, **kw) -> dict:
+    """Run one case ``repeat`` times; print and return best / median ticks per second."""
+    scenario = "start" if backend == "dct_mount_sim" else "dummy"
+    rates, rtfs = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory(prefix="bench_lockstep_") as tmp:
+            try:
+                h = start(scenario, backend=backend, overrides=[f"scenario.duration_s={duration}"], rtf=0.0,
+                          record=record, record_dir=os.path.join(tmp, "bag") if record else None,
+                          domain_id=domain, timeout_s=60.0, **kw)
+            except LaunchError as exc:
+                print(f"{label:<64} FAILED: {exc}", flush=True)
+                return {"label": label, "best": 0.0, "median": 0.0}
+            rc = h.wait(timeout=600)
+            if rc is None:
+                h.stop()
+            if rc != 0:
+                print(f"{label:<64} FAILED: {h.error}", flush=True)
+                return {"label": label, "best": 0.0, "median": 0.0}
+            rates.append(float(h.result.get("ticks_per_s") or 0.0))
+            rtfs.append(float(h.result.get("rtf") or 0.0))
+    best, med = max(rates), statistics.median(rates)
+    print(f"{label:<64} best {best:6.0f} ticks/s  median {med:6.0f}  (rtf best {max(rtfs):.2f})", flush=True)
+    return {"label": label, "best": best, "median": med}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=2.0, help="sim seconds per run (default 2.0)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per case (default 3)")
+    ap.add_argument("--quick", action="store_true", help="only the headline cases")
+    ap.add_argument("--loops", action="store_true", help="also the executor / events wait loops")
+    ap.add_argument("--domain-id", type=int, default=100, help="ROS_DOMAIN_ID of the runs (default 100)")
+    args = ap.parse_args(argv)
+    print(f"lockstep benchmark: {args.duration} s sim per run at the configured h_comm_s (1 ms), "
+          f"best/median of {args.repeat}; {os.cpu_count()} CPUs; load {os.getloadavg()[0]:.2f}", flush=True)
+    t0 = time.monotonic()
+    r = lambda label, **kw: run_case(label, args.repeat, args.duration, args.domain_id, **kw)  # noqa: E731
+    real_rec = r("real, multi-process, recording", record=True)
+    floor_rec = r("floor (no physics), multi-process, recording", backend=TESTING, record=True)
+    real = r("real, multi-process, no recording")
+    floor = r("floor (no physics), multi-process, no recording", backend=TESTING)
+    real_sp = r("real, single-process, no recording", single_process=True)
+    if not args.quick:
+        r("real, single-process, recording", single_process=True, record=True)
+        r("real, multi-process, recording, human topics every 10 ticks", record=True, human_period_ticks=10)
+        r("floor, single-process, no recording", backend=TESTING, single_process=True)
+        r("floor, multi-process, clock-gated (lead 1, /clock every tick)", backend=TESTING, lead_ticks=1,
+          clock_period_ticks=1)
+        r("floor, multi-process, data-driven, /clock every tick (lead 50)", backend=TESTING, clock_period_ticks=1)
+        r("real, multi-process, clock-gated (lead 1, /clock every tick)", lead_ticks=1, clock_period_ticks=1)
+    if args.loops:
+        r("floor, multi-process, loop=executor (SingleThreadedExecutor)", backend=TESTING, loop="executor")
+        r("floor, multi-process, loop=events (EventsExecutor)", backend=TESTING, loop="events")
+        r("floor, single-process, loop=events (EventsExecutor)", backend=TESTING, single_process=True, loop="events")
+    print()
+    for a, b in ((real_rec, floor_rec), (real, floor)):
+        if b["best"] > 0:
+            print(f"ratio {a['label']!r} / {b['label']!r}: {a['best'] / b['best']:.2f} (best), "
+                  f"{a['median'] / max(b['median'], 1e-9):.2f} (median)")
+    if real["best"] > 0:
+        print(f"single-process / multi-process (real, no recording): {real_sp['best'] / real['best']:.2f}")
+    target = 1000.0
+    print(f"target: real multi-process with recording >= {target:.0f} ticks/s (1.0x real time at 1 ms): "
+          f"{'met' if real_rec['best'] >= target else 'NOT met'} ({real_rec['best']:.0f} ticks/s best)")
+    print(f"total benchmark wall time {time.monotonic() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""The ROS node set with the real units reproduces the in-process runner bit for bit."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import assert_bit_identical, wait_or_stop
+
+from dct_mount_sim.launch import start
+
+pytestmark = pytest.mark.ros
+
+OVERRIDES = ["scenario.duration_s=0.06"]
+
+
+def _runner_reference(scenario: str, overrides) -> dict:
+    """{unit: {port: (N, size)}} of run_cosim's tick outputs (= results rows 1..N)."""
+    from dct_mount_sim.cosim.runner import run_cosim
+    from dct_mount_sim.params import load_config
+
+    rows: dict = {}
+
+    def on_tick(n, new):
+        for unit, ports in new.items():
+            for port, v in ports.items():
+                rows.setdefault(unit, {}).setdefault(port, []).append(np.array(v, dtype=float))
+
+    run_cosim(load_config(scenario, list(overrides)), on_tick=on_tick)
+    return {u: {p: np.vstack(v) for p, v in ports.items()} for u, ports in rows.items()}
+
+
+@pytest.mark.parametrize("single_process", [False, True], ids=["multi_process", "single_process"])
+def test_real_node_set_matches_runner(domain_id, single_process):
+    h = start("shift", overrides=OVERRIDES, record=False, domain_id=domain_id, single_process=single_process,
+              keep_run_dir=True, timeout_s=60.0)
+    assert wait_or_stop(h, 240) == 0, h.error
+    assert_bit_identical(h.results_dir, _runner_reference("shift", OVERRIDES), rows=slice(1, None))
+
+
+def test_launch_cli_records_and_writes_json(domain_id, tmp_path):
+    """Real units, recording on: valid bag with every tick of /vehicle/jerk, simulate-style JSON."""
+    from dct_mount_sim.recording.bag_reader import bag_info
+
+    bag = tmp_path / "bag"
+    out = tmp_path / "run.json"
+    ov = "scenario.duration_s=0.1"
+    ev = "events.launch=[0.0,0.09]"
+    p = subprocess.run([sys.executable, "-m", "dct_mount_sim.launch", "start", "--set", ov, "--set", ev,
+                        "--record-dir", str(bag),
+                        "--json", str(out), "--domain-id", str(domain_id), "--timeout", "60"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(out.read_text())
+    assert {"scenario", "mount", "sim_time_s", "wall_time_s", "metrics", "rtf", "recording"} <= set(doc)
+    assert doc["scenario"] == "start" and doc["recording"] == str(bag.resolve())
+    # same metrics as `simulate --runner cosim` (same jerk rows, computed the same way)
+    from dct_mount_sim.cli import result_json
+    from dct_mount_sim.cosim.runner import run_cosim
+    from dct_mount_sim.params import load_config
+
+    cfg = load_config("start", [ov, ev])
+    expected = json.loads(json.dumps(result_json(cfg, run_cosim(cfg))["metrics"]))
+    assert doc["metrics"] == expected and "launch" in expected
+    info = bag_info(bag)
+    assert not info["truncated"]
+    n = 101 + 1  # n_ticks = duration/H + 1 ticks, plus the initial outputs
+    assert info["topics"]["/vehicle/jerk"]["count"] == n
+    assert info["topics"]["/dct/clutch_command"]["count"] == n
+    assert info["topics"]["/clock"]["count"] >= 1
