@@ -128,6 +128,7 @@ class LaunchHandle:
     rtf: float
     without: tuple[str, ...]
     keep_run_dir: bool
+    human_period_ticks: int = 1
     children: list[_Child] = field(default_factory=list)
     returncode: int | None = None
     error: str | None = None
@@ -239,6 +240,8 @@ class LaunchHandle:
             out["overruns"] = summary.get("overruns")
         out["launch_wall_time_s"] = wall
         out["cpu_s"] = {c.name: c.cpu_s for c in self.children}
+        if self.recording_path and self.returncode == 0:
+            out.update(self._check_recording())
         res = self.results_dir / "mount_vehicle.npz"
         if res.is_file() and "mount_vehicle" not in self.without:
             import numpy as np
@@ -257,6 +260,31 @@ class LaunchHandle:
                     out["metrics"] = _jsonable(compute_metrics(t, jerk, cfg.scenario))
                 except Exception as exc:  # noqa: BLE001 - report, keep the run result
                     out["metrics_error"] = f"{type(exc).__name__}: {exc}"
+        return out
+
+    def _check_recording(self) -> dict:
+        """Compare the bag's message counts with what the nodes published (every tick)."""
+        try:
+            from dct_mount_sim.recording.bag_reader import bag_info
+
+            info = bag_info(self.recording_path)
+        except Exception as exc:  # noqa: BLE001 - report, keep the run result
+            return {"recording_complete": False, "recording_error": f"{type(exc).__name__}: {exc}"}
+        n = self.n_ticks
+        human = len(set(range(0, n + 1, self.human_period_ticks)) | {n})
+        expected = {}
+        for h in T.HUMAN_TOPICS:
+            if h.unit not in self.without:
+                expected[h.topic] = human
+        if "shift_controller" not in self.without:
+            for topic, _f, _n in T.COMMAND_PORTS.values():
+                expected[topic] = n + 1
+        counts = {t: v["count"] for t, v in info["topics"].items()}
+        missing = {t: [counts.get(t, 0), e] for t, e in expected.items() if counts.get(t, 0) != e}
+        out = {"recording_complete": not missing and not info.get("truncated"),
+               "recording_messages": info.get("message_count")}
+        if missing:
+            out["recording_missing"] = missing
         return out
 
     def _clock_summary(self) -> dict | None:
@@ -460,7 +488,7 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
     handle = LaunchHandle(scenario=scenario, config=config, n_ticks=ticks, run_dir=run_dir, domain_id=domain,
                           recording_path=recording_path, results_dir=results_dir,
                           single_process=single_process, rtf=float(rtf), without=without,
-                          keep_run_dir=keep_run_dir)
+                          keep_run_dir=keep_run_dir, human_period_ticks=int(human_period_ticks))
     ros_args = ["--ros-args", "--params-file", str(params)]
 
     def spawn(name, role, module, extra=(), nodes=()):
@@ -506,6 +534,11 @@ def format_metrics(result: dict) -> str:
             out += ["", format_table(metrics, "jerk metrics")]
         except (ImportError, KeyError, TypeError, ValueError):
             out += [f"{k}: {v}" for k, v in metrics.items()]
+    if result.get("recording_missing"):
+        worst = min(result["recording_missing"].items(), key=lambda kv: kv[1][0] / max(kv[1][1], 1))
+        out.append(f"WARNING: recording incomplete ({len(result['recording_missing'])} topics short, e.g. "
+                   f"{worst[0]}: {worst[1][0]} of {worst[1][1]} messages): the recorder fell behind; "
+                   "use --rtf (pacing) or --human-period-ticks N")
     if result.get("metrics_error"):
         out.append(f"metrics: {result['metrics_error']}")
     return "\n".join(out)

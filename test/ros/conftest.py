@@ -63,3 +63,31 @@ def wait_or_stop(handle, timeout: float):
         handle.stop()
         pytest.fail(f"run did not end within {timeout} s; error: {handle.error}")
     return rc
+
+
+def wait_for_clock(domain_id: int, min_time_s: float, timeout_s: float = 90.0) -> bool:
+    """Block until /clock on ``domain_id`` reaches ``min_time_s`` (True) or ``timeout_s`` passes."""
+    import time
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    seen = [0.0]
+    try:
+        node = rclpy.create_node("test_clock_watch", context=ctx)
+        node.create_subscription(Clock, "/clock", lambda m: seen.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
+                                 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + timeout_s
+        while seen[0] < min_time_s and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    return seen[0] >= min_time_s

@@ -9,7 +9,7 @@ import sys
 import time
 
 import pytest
-from conftest import TESTING, assert_bit_identical, dummy_reference, wait_or_stop
+from conftest import TESTING, assert_bit_identical, dummy_reference, wait_for_clock, wait_or_stop
 
 from dct_mount_sim.launch import LaunchError, start
 
@@ -46,11 +46,15 @@ def test_external_controller_fills_the_slot(domain_id):
     assert_bit_identical(h.results_dir, dummy_reference(ov))
 
 
-def test_killed_node_stops_the_run_naming_it(domain_id):
-    h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=False,
-              domain_id=domain_id, rtf=1.0, timeout_s=30.0)
+def test_killed_node_stops_the_run_naming_it(domain_id, tmp_path):
+    """kill -9 of one node: the launcher stops the rest, names it, the bag is closed validly."""
+    from dct_mount_sim.recording.bag_reader import bag_info
+
+    h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=True,
+              record_dir=str(tmp_path / "bag"), domain_id=domain_id, rtf=1.0, timeout_s=30.0)
     try:
-        assert h.wait(timeout=4.0) is None  # running
+        assert wait_for_clock(domain_id, 0.3), "the run did not start"
+        assert h.poll() is None  # running
         victim = next(c for c in h.children if c.name == "driveline")
         victim.proc.kill()
         rc = wait_or_stop(h, 30)
@@ -59,14 +63,19 @@ def test_killed_node_stops_the_run_naming_it(domain_id):
     assert rc != 0
     assert "driveline" in h.error and "SIGKILL" in h.error
     assert all(c.proc.poll() is not None for c in h.children)
+    info = bag_info(tmp_path / "bag")
+    assert not info["truncated"] and info["topics"]["/vehicle/jerk"]["count"] > 0
 
 
 def test_sigterm_on_launcher_stops_everything(domain_id, tmp_path):
-    """The CLI launcher gets SIGTERM mid-run: every child exits, non-zero exit status."""
-    cmd = [sys.executable, "-m", "dct_mount_sim.launch", "dummy", "--backend", TESTING, "--no-record",
+    """The CLI launcher gets SIGTERM mid-run: every child exits, non-zero status, valid bag."""
+    from dct_mount_sim.recording.bag_reader import bag_info
+
+    cmd = [sys.executable, "-m", "dct_mount_sim.launch", "dummy", "--backend", TESTING,
+           "--record-dir", str(tmp_path / "bag"),
            "--set", "scenario.duration_s=600", "--rtf", "1", "--domain-id", str(domain_id)]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    assert wait_for_clock(domain_id, 0.3), "the run did not start"
     children = _children_of(p.pid)
     assert children, "launcher started no node process"
     p.send_signal(signal.SIGTERM)
@@ -80,6 +89,8 @@ def test_sigterm_on_launcher_stops_everything(domain_id, tmp_path):
     while time.monotonic() < deadline and any(_alive(c) for c in children):
         time.sleep(0.05)
     assert not any(_alive(c) for c in children)
+    info = bag_info(tmp_path / "bag")
+    assert not info["truncated"] and info["topics"]["/vehicle/jerk"]["count"] > 0
 
 
 def _children_of(pid: int) -> list[int]:
