@@ -51,8 +51,8 @@ driveline:
   k10_n_m_per_rad: {value: 40000.0, source: "Table A1 k_10 half shaft"}
   c10_n_m_s_per_rad: {value: 4.0, source: "Table A1 c_10 half shaft"}
   shaft_damping_ratio: {value: 0.02, source: "assumption: paper gives no damping for k1, k3-k9"}
-  dmf_stage_angles_rad: {value: [0.12, 0.35], source: "assumption: Fig. 1b stage limits (paper gives no numbers)"}
-  dmf_stage_stiffness_n_m_per_rad: {value: [200.0, 800.0, 20000.0], source: "Table A1 k_2 = 200 for stage 1; stages 2 and stop assumed"}
+  dmf_stage_angles_rad: {value: [0.2, 0.65], source: "assumption: Fig. 1b stage limits (paper gives no numbers)"}
+  dmf_stage_stiffness_n_m_per_rad: {value: [200.0, 600.0, 20000.0], source: "Table A1 k_2 = 200 for stage 1; stages 2 and stop assumed"}
   dmf_damping_n_m_s_per_rad: {value: 0.01, source: "Table A1 c_2 (flagged in NOTES.md: very small)"}
 
 clutch:
@@ -93,17 +93,17 @@ mount:
   stiffness_scale: {value: 1.0, source: "study key: scales every mount stiffness (Fig. 9)"}
   damping_scale: {value: 1.0, source: "study key: scales every mount damping (Fig. 9)"}
   left:
-    position_m: {value: [0.05, 0.42, 0.18], source: "assumption: transmission-side mount, above the CG"}
+    position_m: {value: [0.0, 0.42, 0.25], source: "assumption: transmission-side mount, above the CG"}
     orientation_rad: {value: [0.0, 0.0, 0.0], source: "assumption: local axes = vehicle axes"}
     stiffness_n_per_m: {value: [130000.0, 530000.0, 400000.0], source: "Table A2 (N/mm x 1000)"}
     damping_n_s_per_m: {value: [400.0, 600.0, 500.0], source: "assumption"}
   right:
-    position_m: {value: [0.05, -0.40, 0.16], source: "assumption: engine-side mount, above the CG"}
+    position_m: {value: [0.0, -0.40, 0.25], source: "assumption: engine-side mount, above the CG"}
     orientation_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
     stiffness_n_per_m: {value: [150000.0, 150000.0, 180000.0], source: "Table A2 (N/mm x 1000)"}
     damping_n_s_per_m: {value: [400.0, 300.0, 400.0], source: "assumption"}
   rear:
-    position_m: {value: [-0.30, 0.0, -0.20], source: "assumption: torque-rod (roll restrictor) below and behind the CG"}
+    position_m: {value: [-0.35, 0.0, -0.10], source: "assumption: torque-rod (roll restrictor) below and behind the CG"}
     orientation_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
     stiffness_n_per_m: {value: [190000.0, 10000.0, 10000.0], source: "Table A2 (N/mm x 1000)"}
     damping_n_s_per_m: {value: [500.0, 50.0, 50.0], source: "assumption"}
@@ -111,6 +111,7 @@ mount:
 vehicle:
   body_mass_kg: {value: 1620.0, source: "Table A1 m_v"}
   wheel_radius_m: {value: 0.35, source: "Table A1 r_w"}
+  tire_slip_damping_n_m_s_per_rad: {value: 120.0, source: "assumption: tyre longitudinal-slip damping lumped in parallel with c_10; gives the locked-driveline shuffle mode about 5 % damping (docs/model.md)"}
   wheel_inertia_kg_m2: {value: 4.0, source: "derived: Table A1 I_v - m_v r_w^2 = 202.45 - 198.45"}
   drag_coefficient: {value: 0.328, source: "Table A1 C_D"}
   frontal_area_m2: {value: 2.12, source: "Table A1 A"}

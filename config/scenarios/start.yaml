@@ -12,9 +12,9 @@ controller:
   launch_target_rpm: 1800.0
   launch_ramp_s: 1.0
   clutch1_launch_force_n: 2150.0
-  clutch_force_ramp_s: 0.35
+  clutch_force_ramp_s: 0.8
   clutch_clamp_force_n: 4500.0
-  clamp_ramp_s: 0.1
+  clamp_ramp_s: 0.02
   speed_pid_kp: 0.02
   speed_pid_ki: 0.2
   speed_pid_kd: 0.0
@@ -22,4 +22,5 @@ controller:
 driver:
   pedal: [[0.0, 0.0], [0.5, 0.0], [0.6, 0.5], [10.0, 0.5]]
 events:
-  launch: [0.5, 2.3]
+  launch: [0.5, 1.5]
+  launch_lock: [1.5, 2.5]

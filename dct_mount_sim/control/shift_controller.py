@@ -7,11 +7,16 @@ on each shaft and the throttle.
 Phases
 ------
 idle     engine-speed PID holds idle; clutches open.
-launch   (from ``launch_start_s``) the PID tracks a ramp from idle to ``launch_target_rpm``;
+launch   (from ``launch_start_s``) a throttle feedforward rises to ``launch_throttle_feedforward``
+         within ``launch_throttle_rise_s`` (the driver's tip-in) and the PID tracks a ramp from idle
+         to ``launch_target_rpm``;
          clutch 1 normal force ramps to ``clutch1_launch_force_n``; once clutch 1 locks its
-         force ramps to ``clutch_clamp_force_n`` and the PID holds the speed reached.
-torque   (from ``shift_start_s``, ``shift_torque_phase_s`` long) clutch 1 releases while clutch 2
-         ramps to ``clutch2_shift_force_n``.
+         force ramps to ``clutch_clamp_force_n`` and the throttle is held (launch complete).
+Clutch force ramps are raised-cosine (:func:`smooth_step`): no slope jump, so no jerk step.
+
+torque   (from ``shift_start_s``, ``shift_torque_phase_s`` long) clutch 1 releases from
+         ``shift_release_margin`` x its launch force (just above slip) while clutch 2 ramps to
+         ``clutch2_shift_force_n``: the two capacities add up to about the transmitted torque.
 inertia  the PID pulls the engine speed down a ramp to the clutch 2 disc speed (torque
          intervention) so that clutch 2 locks by ``shift_end_s - shift_lock_margin_s``;
          after lock clutch 2 clamps and the PID holds the speed reached.
@@ -28,6 +33,12 @@ from ..params.schema import ControllerParams
 from .pid import PID
 
 RPM = math.pi / 30.0
+
+
+def smooth_step(s: float) -> float:
+    """Raised-cosine ramp 0 -> 1 for s in [0, 1] (zero slope at both ends)."""
+    s = min(1.0, max(0.0, s))
+    return 0.5 * (1.0 - math.cos(math.pi * s))
 
 
 @dataclass
@@ -66,6 +77,8 @@ class LaunchShiftController:
         self.hold_speed = None
         self.inertia_start = None
         self.clutch2_lock_time = None
+        self.hold_throttle = None
+        self.last_throttle = idle_throttle
 
     def update(self, t: float, m: Measurements) -> Commands:
         p = self.p
@@ -83,7 +96,7 @@ class LaunchShiftController:
             s = min(1.0, (t - p.launch_start_s) / p.launch_ramp_s)
             target = self.idle + s * (p.launch_target_rpm * RPM - self.idle)
             ramp = min(1.0, (t - p.launch_start_s) / p.clutch_force_ramp_s)
-            f1 = ramp * p.clutch1_launch_force_n
+            f1 = smooth_step(ramp) * p.clutch1_launch_force_n
             if m.clutch_locked[0] and self.lock_time is None:
                 self.lock_time = t
             if self.lock_time is not None:
@@ -92,10 +105,12 @@ class LaunchShiftController:
             if p.shift_start_s >= 0 and t >= p.shift_start_s:
                 self.phase = "torque"
                 self.hold_speed = m.engine_speed_rad_s
+                self.pid.preset(self.last_throttle)
         if self.phase == "torque":
             s = min(1.0, (t - p.shift_start_s) / p.shift_torque_phase_s)
-            f1 = (1.0 - s) * p.clutch_clamp_force_n
-            f2 = s * p.clutch2_shift_force_n
+            # hand-over: clutch 1 from just above its slip force (not from the clamp) to zero
+            f1 = (1.0 - smooth_step(s)) * p.shift_release_margin * p.clutch1_launch_force_n
+            f2 = smooth_step(s) * p.clutch2_shift_force_n
             target = self.hold_speed
             if s >= 1.0:
                 self.phase = "inertia"
@@ -118,5 +133,17 @@ class LaunchShiftController:
         if self.phase in ("launch",) and self.lock_time is not None:
             if self.hold_speed is None:
                 self.hold_speed = max(target, m.engine_speed_rad_s)
-        thr = self.pid.update(target - m.engine_speed_rad_s)
+        ff = 0.0
+        if self.phase == "launch" and p.launch_throttle_feedforward > 0.0 and self.lock_time is None:
+            # driver's tip-in at launch: a fast throttle rise the PID trims (raised cosine)
+            s = (t - p.launch_start_s) / max(p.launch_throttle_rise_s, self.dt)
+            ff = p.launch_throttle_feedforward * smooth_step(s)
+        if self.phase == "launch" and self.lock_time is not None:
+            # launch completed: hold the throttle of the lock instant (no speed loop fighting the shuffle mode)
+            if self.hold_throttle is None:
+                self.hold_throttle = self.last_throttle
+            thr = self.hold_throttle
+        else:
+            thr = min(1.0, max(0.0, self.pid.update(target - m.engine_speed_rad_s) + ff))
+        self.last_throttle = thr
         return Commands((f1, f2), self.gears, thr)

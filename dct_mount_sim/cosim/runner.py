@@ -42,7 +42,7 @@ def tick_rows(mount_out: dict, dl_prev: dict, engine_prev: dict, ctrl_prev: dict
         "clutch2_torque_n_m": cs[7], "clutch1_locked": cs[3], "clutch2_locked": cs[8],
         "engine_torque_n_m": engine_prev["engine_state"][1] if engine_prev else float("nan"),
         "throttle": ctrl_prev["throttle_command"][0] if ctrl_prev else float("nan"),
-        "half_shaft_torque_n_m": dl_prev["reaction_waveform"][len(dl_prev["reaction_waveform"]) // 3 - 1],
+        "half_shaft_torque_n_m": mount_out["vehicle_state"][6] if len(mount_out["vehicle_state"]) > 6 else float("nan"),
         "housing_moment_n_m": dl_prev["reaction_waveform"][-1],
     }
     for i, name in enumerate(("left", "right", "rear")):

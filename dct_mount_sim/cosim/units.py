@@ -25,16 +25,18 @@ from ..control.factory import make_controller, make_driver
 from ..control.shift_controller import Measurements
 from ..params import Config
 from ..physics.clutch import static_capacity
-from ..physics.driveline import D_CL_N, D_CL_R, D_MU_S, M_LOCK1, M_LOCK2, apply_gear_change
+from ..physics.driveline import D_C10, D_CL_N, D_CL_R, D_K10, D_MU_S, M_LOCK1, M_LOCK2, apply_gear_change
 from ..physics.gears import EVEN_GEARS, ODD_GEARS, gear_slot
 from ..physics.steady import initial_state
-from ..physics.vehicle import mount_forces, road_load
+from ..physics.vehicle import mount_forces, mount_vehicle_deriv, road_load
 from ..plant import Plant
 from ..solvers.kernels import advance_driveline, advance_mount, driveline_rhs, engine_waveform, full_rhs
 from ..solvers.monolithic import kernel_args
 from .unit import PortSpec, Unit, UnitState
 
 MAX_CLUTCH_FORCE_N = 20000.0
+WHEEL_STATE_DOC = ("t [s], wheel angle [rad], speed [rad/s], accel [rad/s^2], housing rotation about the crank "
+                   "axis [rad], its rate [rad/s] and acceleration [rad/s^2]")
 
 
 class CosimError(RuntimeError):
@@ -97,9 +99,12 @@ class EngineUnit(_Base):
         shake = np.empty(W)
         dummy = np.empty(W)
         t_c = crank[0]
-        engine_waveform(self.t(tick + 1) - t_c, W, self.h_comm_s, crank[1:4], throttle, p.engine_p,
+        # linear crank prediction: the crank acceleration is dominated by the engine orders
+        # (thousands of rad/s^2 at 50-200 Hz), so extrapolating with it over 1-2 ms does harm
+        pred = np.array([crank[1], crank[2], 0.0])
+        engine_waveform(self.t(tick + 1) - t_c, W, self.h_comm_s, pred, throttle, p.engine_p,
                         p.map_throttle, p.map_speed, p.map_torque, torque, dummy)
-        engine_waveform(self.t(tick) - t_c, W, self.h_comm_s, crank[1:4], throttle, p.engine_p,
+        engine_waveform(self.t(tick) - t_c, W, self.h_comm_s, pred, throttle, p.engine_p,
                         p.map_throttle, p.map_speed, p.map_torque, dummy, shake)
         from ..physics.engine import mean_torque
 
@@ -134,12 +139,12 @@ class DrivelineUnit(_Base):
             PortSpec("torque_waveform", W, "engine torque [N m] over this window"),
             PortSpec("clutch_command", 2, "normal force clutch 1, clutch 2 [N]"),
             PortSpec("gear_command", 2, "gear to hold on the odd shaft (0,1,3,5,7) and even shaft (0,2,4,6,-1)"),
-            PortSpec("wheel_state", 4, "t [s], wheel angle [rad], speed [rad/s], accel [rad/s^2]"),
+            PortSpec("wheel_state", 7, WHEEL_STATE_DOC),
         )
         self.outputs = (
             PortSpec("crank_state", 4, "t [s], crank angle [rad], speed [rad/s], accel [rad/s^2]"),
-            PortSpec("reaction_waveform", 3 * W, "half-shaft torque [N m], its rate [N m/s], housing moment "
-                     "[N m] at W instants over the window just integrated"),
+            PortSpec("reaction_waveform", 4 * W, "hub angle [rad], speed [rad/s], acceleration [rad/s^2] and "
+                     "housing moment [N m] at W instants over the window just integrated"),
             PortSpec("joint_states", 46, "t [s], 15 angles [rad], 15 speeds [rad/s], 15 accelerations [rad/s^2]"),
             PortSpec("clutch_states", 12, "t [s], per clutch: slip [rad/s], torque [N m], locked 0/1, "
                      "static capacity [N m], normal force [N]; then the clutch drum speed [rad/s]"),
@@ -169,7 +174,8 @@ class DrivelineUnit(_Base):
     def initial_outputs(self, state: UnitState):
         state.discrete["alpha"] = self.dx0[15:30].copy()
         W = self.n_w
-        wave = np.concatenate([np.full(W, self.out0[1]), np.zeros(W), np.full(W, self.out0[2])])
+        wave = np.concatenate([np.full(W, self.x0[14]), np.full(W, self.x0[29]), np.full(W, self.dx0[29]),
+                               np.full(W, self.out0[2])])
         return self._outputs(0, state, wave, self.f0, (self.out0[3], self.out0[4]))
 
     def _commands(self, state, inputs):
@@ -206,10 +212,11 @@ class DrivelineUnit(_Base):
             if slot != slots[path] and mode[M_LOCK1 + path] < 0.5 and fn[path] == 0.0:
                 apply_gear_change(x[0:15], x[15:30], path, slots[path], slot, dd.gear_table)
                 slots[path] = slot
-        wheel_in = inputs["wheel_state"]
-        wheel = np.array([self.t(n) - wheel_in[0], wheel_in[1], wheel_in[2], wheel_in[3]])
+        wi = inputs["wheel_state"]
+        # the half shaft sees the wheel relative to the housing (wheel minus housing rotation)
+        wheel = np.array([self.t(n) - wi[0], wi[1] - wi[4], wi[2] - wi[5], wi[3] - wi[6]])
         W = self.n_w
-        wave = np.empty(3 * W)
+        wave = np.empty(4 * W)
         out = np.zeros(9)
         ok = advance_driveline(x, self.n_sub, self.h, self.h_comm_s, np.ascontiguousarray(inputs["torque_waveform"]),
                                W, wheel, fn[0], fn[1], slots[0], slots[1], mode, dd.dp, dd.springs, dd.stage_angles,
@@ -239,12 +246,12 @@ class MountVehicleUnit(_Base):
     def __init__(self, cfg: Config, plant: Plant | None = None):
         super().__init__(cfg, plant)
         W = self.n_w
-        self.inputs = (PortSpec("reaction_waveform", 3 * W, "see driveline"),
+        self.inputs = (PortSpec("reaction_waveform", 4 * W, "see driveline"),
                        PortSpec("shaking_waveform", W, "see engine"))
         self.outputs = (
-            PortSpec("wheel_state", 4, "t [s], wheel angle [rad], speed [rad/s], accel [rad/s^2]"),
-            PortSpec("vehicle_state", 6, "t [s], position [m], speed [m/s], accel [m/s^2], jerk [m/s^3], "
-                     "road load [N]"),
+            PortSpec("wheel_state", 7, WHEEL_STATE_DOC),
+            PortSpec("vehicle_state", 7, "t [s], position [m], speed [m/s], accel [m/s^2], jerk [m/s^3], "
+                     "road load [N], half-shaft torque [N m]"),
             PortSpec("mount_forces", 10, "t [s], force on the body of the left, right, rear mount (x, y, z) [N]"),
             PortSpec("mount_total", 7, "t [s], total force [N] and moment [N m] of the mounts on the body"),
             PortSpec("powertrain_state", 13, "t [s], powertrain displacement (6) [m, rad] and rates (6)"),
@@ -253,14 +260,20 @@ class MountVehicleUnit(_Base):
     def initial_state(self) -> UnitState:
         return UnitState(self.x0[30:44].copy())
 
-    def _outputs(self, tick: int, xm, a_v, jerk, m_h, f_s):
+    def _outputs(self, tick: int, xm, a_v, jerk, m_h, f_s, t_hs):
         t = self.t(tick)
         rw = self.cfg.vehicle.wheel_radius_m
-        forces, total = mount_forces(xm, a_v, m_h, f_s, self.plant.mount)
-        f_load, _ = road_load(xm[13], self.plant.mount.vp)
+        mv = self.plant.mount
+        forces, total = mount_forces(xm, a_v, m_h, f_s, mv)
+        f_load, _ = road_load(xm[13], mv.vp)
+        dxm = np.zeros(14)
+        mount_vehicle_deriv(xm, t_hs, m_h, f_s, mv.vp, mv.minv, mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl,
+                            mv.arm, np.zeros(6), dxm)
+        e = mv.e_crank
         return {
-            "wheel_state": np.array([t, xm[12] / rw, xm[13] / rw, a_v / rw]),
-            "vehicle_state": np.array([t, xm[12], xm[13], a_v, jerk, f_load]),
+            "wheel_state": np.array([t, xm[12] / rw, xm[13] / rw, a_v / rw, xm[3:6] @ e, xm[9:12] @ e,
+                                     dxm[9:12] @ e]),
+            "vehicle_state": np.array([t, xm[12], xm[13], a_v, jerk, f_load, t_hs]),
             "mount_forces": np.concatenate([[t], forces.ravel()]),
             "mount_total": np.concatenate([[t], total]),
             "powertrain_state": np.concatenate([[t], xm[:12]]),
@@ -268,7 +281,7 @@ class MountVehicleUnit(_Base):
 
     def initial_outputs(self, state: UnitState):
         return self._outputs(0, state.x, self.out0[0], self.out0[8] if len(self.out0) > 8 else 0.0,
-                             self.out0[2], self.out0[6])
+                             self.out0[2], self.out0[6], self.out0[1])
 
     def step(self, state: UnitState, inputs):
         n = state.tick
@@ -280,11 +293,13 @@ class MountVehicleUnit(_Base):
         out = np.zeros(4)
         rwave = np.ascontiguousarray(inputs["reaction_waveform"])
         swave = np.ascontiguousarray(inputs["shaking_waveform"])
-        ok = advance_mount(state.x, self.n_sub, self.h, self.h_comm_s, rwave, swave, self.n_w, mv.vp, mv.minv,
+        dd = self.plant.driveline
+        ok = advance_mount(state.x, self.n_sub, self.h, self.h_comm_s, rwave, swave, self.n_w, dd.dp[D_K10],
+                           dd.dp[D_C10], mv.vp, mv.minv,
                            mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl, mv.arm, out)
         if not ok:
             raise CosimError(f"state became non-finite at t = {self.t(n):.4f} s in unit 'mount_vehicle'")
-        return self._outputs(n, state.x, out[0], out[1], out[3], swave[-1])
+        return self._outputs(n, state.x, out[0], out[1], out[3], swave[-1], out[2])
 
 
 class ShiftControllerUnit(_Base):
@@ -294,7 +309,7 @@ class ShiftControllerUnit(_Base):
 
     def __init__(self, cfg: Config, plant: Plant | None = None):
         super().__init__(cfg, plant)
-        self.inputs = (PortSpec("crank_state", 4), PortSpec("clutch_states", 12), PortSpec("wheel_state", 4),
+        self.inputs = (PortSpec("crank_state", 4), PortSpec("clutch_states", 12), PortSpec("wheel_state", 7),
                        PortSpec("driver_command", 2))
         self.outputs = (PortSpec("clutch_command", 2, "normal force clutch 1, clutch 2 [N]"),
                         PortSpec("gear_command", 2, "gear on the odd and even shafts"),

@@ -120,6 +120,7 @@ class MountParams:
 class VehicleParams:
     body_mass_kg: float
     wheel_radius_m: float
+    tire_slip_damping_n_m_s_per_rad: float
     wheel_inertia_kg_m2: float
     drag_coefficient: float
     frontal_area_m2: float
@@ -165,6 +166,8 @@ class ControllerParams:
     launch_start_s: float = -1.0
     launch_target_rpm: float = 1800.0
     launch_ramp_s: float = 1.0
+    launch_throttle_feedforward: float = 0.0
+    launch_throttle_rise_s: float = 0.05
     clutch1_launch_force_n: float = 2150.0
     clutch_force_ramp_s: float = 0.35
     clutch_clamp_force_n: float = 4500.0
@@ -177,6 +180,7 @@ class ControllerParams:
     shift_end_s: float = 3.1
     shift_lock_margin_s: float = 0.05
     clutch2_shift_force_n: float = 2600.0
+    shift_release_margin: float = 1.1
     tip_throttle_high: float = 0.6
 
 

@@ -79,6 +79,9 @@ def validate(cfg) -> None:
     if np.min(np.linalg.eigvalsh(mass_matrix(cfg)[3:, 3:])) <= 0:
         raise ConfigError("mount.inertia_*: the inertia tensor is not positive definite")
     v = cfg.vehicle
+    if v.tire_slip_damping_n_m_s_per_rad < 0:
+        raise ConfigError("vehicle.tire_slip_damping_n_m_s_per_rad: must be >= 0, got "
+                          f"{v.tire_slip_damping_n_m_s_per_rad}")
     _positive("vehicle", v, ["body_mass_kg", "wheel_radius_m", "wheel_inertia_kg_m2", "frontal_area_m2",
                              "air_density_kg_per_m3", "rolling_smoothing_speed_m_per_s", "gravity_m_per_s2"])
     s, co = cfg.solver, cfg.cosim

@@ -108,7 +108,14 @@ def initial_state(cfg: Config, dd: DrivelineData) -> InitialState:
     # output side (hub -> ring)
     xm[13] = v0
     omega[12:15] = w_w
-    theta[14] = t_hs / d.k10_n_m_per_rad
+    psi0 = 0.0
+    if cfg.mount_mode != "rigid":
+        w = np.zeros(6)
+        w[3:] = -t_hs * crank_axis_vector(cfg)
+        xm[:6] = np.linalg.solve(assemble(cfg).stiffness, w)
+        psi0 = float(xm[3:6] @ crank_axis_vector(cfg))
+    # half-shaft twist = hub - wheel + housing rotation (wheel angle 0)
+    theta[14] = t_hs / d.k10_n_m_per_rad - psi0
     theta[13] = theta[14] + t_hs / d.k9_n_m_per_rad
     theta[12] = theta[13] + t_hs / d.k8_n_m_per_rad
     for path in (0, 1):
@@ -152,10 +159,6 @@ def initial_state(cfg: Config, dd: DrivelineData) -> InitialState:
         mode[4 + c] = omega[3] - omega[4 if c == 0 else 8]
         if abs(mode[4 + c]) > 0:
             mode[2 + c] = 1.0 if mode[4 + c] > 0 else -1.0
-    if cfg.mount_mode != "rigid":
-        w = np.zeros(6)
-        w[3:] = -t_hs * crank_axis_vector(cfg)
-        xm[:6] = np.linalg.solve(assemble(cfg).stiffness, w)
     thr = throttle_for_torque(cfg, t_engine, omega[0])
     return InitialState(theta, omega, xm, mode, slots, (ic.odd_gear, ic.even_gear), thr, idle_thr)
 

@@ -43,8 +43,11 @@ def full_rhs(x, throttle, fn1, fn2, slot1, slot2, mode,
     xm = x[30:44]
     t_e = engine_torque(th[0], om[0], throttle, ep, mthr, mspd, mtq)
     rw = vp[V_RW]
-    th_w = xm[12] / rw
-    om_w = xm[13] / rw
+    # wheel relative to the housing: the half shaft twists by hub - wheel + housing rotation
+    psi = xm[3] * e_crank[0] + xm[4] * e_crank[1] + xm[5] * e_crank[2]
+    psi_d = xm[9] * e_crank[0] + xm[10] * e_crank[1] + xm[11] * e_crank[2]
+    th_w = xm[12] / rw - psi
+    om_w = xm[13] / rw - psi_d
     alpha = dx[15:30]
     t_hs, m_h, t1, t2 = driveline_accel(th, om, t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode,
                                         dp, springs, st_a, st_k, inertia, sign, gt, fd, tau, alpha)
@@ -131,14 +134,18 @@ def advance_monolithic(x, n_sub, h, throttle, fn1, fn2, slot1, slot2, mode,
         for i in range(n):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         t_e = engine_torque(x[0], x[15], throttle, ep, mthr, mspd, mtq)
-        clutch_mode_check(x, t_e, x[42] / vp[V_RW], x[43] / vp[V_RW], fn1, fn2, slot1, slot2, mode, out[3], out[4],
-                          dp, springs, st_a, st_k, inertia, gt, fd, tau)
+        psi = x[33] * e_crank[0] + x[34] * e_crank[1] + x[35] * e_crank[2]
+        psi_d = x[39] * e_crank[0] + x[40] * e_crank[1] + x[41] * e_crank[2]
+        clutch_mode_check(x, t_e, x[42] / vp[V_RW] - psi, x[43] / vp[V_RW] - psi_d, fn1, fn2, slot1, slot2, mode,
+                          out[3], out[4], dp, springs, st_a, st_k, inertia, gt, fd, tau)
     # outputs at the end state
     full_rhs(x, throttle, fn1, fn2, slot1, slot2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
              inertia, sign, gt, fd, vp, minv, kk, cc, e_crank, e_cyl, arm, tau, w, k1, out)
     rw = vp[V_RW]
     a_v = out[0]
-    t_hs_dot = dp[D_K10] * (x[15 + 14] - x[43] / rw) + dp[D_C10] * (out[7] - a_v / rw)
+    psi_d = x[39] * e_crank[0] + x[40] * e_crank[1] + x[41] * e_crank[2]
+    psi_dd = k1[39] * e_crank[0] + k1[40] * e_crank[1] + k1[41] * e_crank[2]
+    t_hs_dot = dp[D_K10] * (x[15 + 14] - x[43] / rw + psi_d) + dp[D_C10] * (out[7] - a_v / rw + psi_dd)
     out[8] = body_jerk(x[30:44], k1[30:44], a_v, t_hs_dot, vp, kk, cc)
     out[9] = t_hs_dot
     for i in range(n):
@@ -164,7 +171,8 @@ def _wave(wave, off, n_w, t_rel, h_comm):
 def driveline_rhs(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode,
                   dp, springs, st_a, st_k, inertia, sign, gt, fd, rw, tau, dx, out):
     """Driveline-alone derivative (30,) with the engine torque from its waveform and the wheel
-    from its extrapolation ``wheel = (t_offset, angle, speed, accel)``. ``out`` gets
+    from its extrapolation ``wheel = (t_offset, angle, speed, accel)``, all relative to the
+    powertrain housing (wheel minus housing rotation about the crank axis). ``out`` gets
     (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w)."""
     t_e = _wave(torque_wave, 0, n_w, t_rel, h_comm)
     tw = t_rel + wheel[0]
@@ -192,7 +200,7 @@ def advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, s
                       dp, springs, st_a, st_k, inertia, sign, gt, fd, rw, reaction_wave, out):
     """Integrate the driveline over one window of ``n_sub`` RK4 steps.
 
-    ``reaction_wave`` (3 n_w,) receives the half-shaft torque, its rate and the housing moment
+    ``reaction_wave`` (4 n_w,) receives the hub angle, speed, acceleration and the housing moment
     at the ``n_w`` equally spaced instants of the window (first = window start). ``out`` (9,)
     ends with the end-state values (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank).
     Returns False if the state went non-finite.
@@ -211,9 +219,10 @@ def advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, s
                       st_k, inertia, sign, gt, fd, rw, tau, k1, out)
         if s % every == 0:
             j = s // every
-            reaction_wave[j] = out[0]
-            reaction_wave[n_w + j] = dp[D_K10] * (xd[15 + 14] - out[6]) + dp[D_C10] * (out[5] - out[7])
-            reaction_wave[2 * n_w + j] = out[1]
+            reaction_wave[j] = xd[14]
+            reaction_wave[n_w + j] = xd[15 + 14]
+            reaction_wave[2 * n_w + j] = out[5]
+            reaction_wave[3 * n_w + j] = out[1]
         if s == n_sub:
             break
         for i in range(n):
@@ -239,12 +248,27 @@ def advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, s
     return True
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _half_shaft_from_hub(xm, t, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank):
+    """Half-shaft torque [N m] from the hub waveform and the body/housing state.
+
+    The cut at the half shaft is a compliant joint: the mount unit evaluates the spring with
+    the hub motion it receives (interpolated) and its own wheel and housing rotation."""
+    th_h = _wave(reaction_wave, 0, n_w, t, h_comm)
+    om_h = _wave(reaction_wave, n_w, n_w, t, h_comm)
+    psi = xm[3] * e_crank[0] + xm[4] * e_crank[1] + xm[5] * e_crank[2]
+    psi_d = xm[9] * e_crank[0] + xm[10] * e_crank[1] + xm[11] * e_crank[2]
+    return k10 * (th_h - xm[12] / rw + psi) + c10 * (om_h - xm[13] / rw + psi_d)
+
+
 @njit(cache=True, error_model="numpy")
-def advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w,
+def advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c10,
                   vp, minv, kk, cc, e_crank, e_cyl, arm, out):
     """Integrate the powertrain-on-mounts and body over one window with interpolated inputs.
 
-    ``out`` (4,) receives at the window end: a_v, jerk, t_hs, m_h. Returns False if non-finite.
+    ``reaction_wave`` (4 n_w,): hub angle [rad], speed [rad/s], acceleration [rad/s^2] and the
+    housing moment [N m] at ``n_w`` instants of the window. ``out`` (4,) receives at the window
+    end: a_v, jerk, t_hs, m_h. Returns False if non-finite.
     """
     n = 14
     k1 = np.empty(n)
@@ -253,33 +277,40 @@ def advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w,
     k4 = np.empty(n)
     xt = np.empty(n)
     w = np.empty(6)
+    rw = vp[V_RW]
     t = 0.0
     for _ in range(n_sub):
-        mount_vehicle_deriv(xm, _wave(reaction_wave, 0, n_w, t, h_comm), _wave(reaction_wave, 2 * n_w, n_w, t, h_comm),
+        t_hs = _half_shaft_from_hub(xm, t, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
+        mount_vehicle_deriv(xm, t_hs, _wave(reaction_wave, 3 * n_w, n_w, t, h_comm),
                             _wave(shake_wave, 0, n_w, t, h_comm), vp, minv, kk, cc, e_crank, e_cyl, arm, w, k1)
         th = t + 0.5 * h
-        t_hs = _wave(reaction_wave, 0, n_w, th, h_comm)
-        m_h = _wave(reaction_wave, 2 * n_w, n_w, th, h_comm)
+        m_h = _wave(reaction_wave, 3 * n_w, n_w, th, h_comm)
         f_s = _wave(shake_wave, 0, n_w, th, h_comm)
         for i in range(n):
             xt[i] = xm[i] + 0.5 * h * k1[i]
+        t_hs = _half_shaft_from_hub(xt, th, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
         mount_vehicle_deriv(xt, t_hs, m_h, f_s, vp, minv, kk, cc, e_crank, e_cyl, arm, w, k2)
         for i in range(n):
             xt[i] = xm[i] + 0.5 * h * k2[i]
+        t_hs = _half_shaft_from_hub(xt, th, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
         mount_vehicle_deriv(xt, t_hs, m_h, f_s, vp, minv, kk, cc, e_crank, e_cyl, arm, w, k3)
         for i in range(n):
             xt[i] = xm[i] + h * k3[i]
-        mount_vehicle_deriv(xt, _wave(reaction_wave, 0, n_w, t + h, h_comm),
-                            _wave(reaction_wave, 2 * n_w, n_w, t + h, h_comm),
+        t_hs = _half_shaft_from_hub(xt, t + h, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
+        mount_vehicle_deriv(xt, t_hs, _wave(reaction_wave, 3 * n_w, n_w, t + h, h_comm),
                             _wave(shake_wave, 0, n_w, t + h, h_comm), vp, minv, kk, cc, e_crank, e_cyl, arm, w, k4)
         for i in range(n):
             xm[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         t += h
-    t_hs = reaction_wave[n_w - 1]
-    m_h = reaction_wave[3 * n_w - 1]
+    t_hs = _half_shaft_from_hub(xm, h_comm, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
+    m_h = reaction_wave[4 * n_w - 1]
     a_v = mount_vehicle_deriv(xm, t_hs, m_h, shake_wave[n_w - 1], vp, minv, kk, cc, e_crank, e_cyl, arm, w, k1)
+    psi_d = xm[9] * e_crank[0] + xm[10] * e_crank[1] + xm[11] * e_crank[2]
+    psi_dd = k1[9] * e_crank[0] + k1[10] * e_crank[1] + k1[11] * e_crank[2]
+    t_hs_dot = (k10 * (reaction_wave[2 * n_w - 1] - xm[13] / rw + psi_d)
+                + c10 * (reaction_wave[3 * n_w - 1] - a_v / rw + psi_dd))
     out[0] = a_v
-    out[1] = body_jerk(xm, k1, a_v, reaction_wave[2 * n_w - 1], vp, kk, cc)
+    out[1] = body_jerk(xm, k1, a_v, t_hs_dot, vp, kk, cc)
     out[2] = t_hs
     out[3] = m_h
     for i in range(n):

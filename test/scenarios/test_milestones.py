@@ -1,0 +1,95 @@
+"""Scenario milestones and the paper's direction of effects (monolithic solver).
+
+Each run takes a few seconds after the kernels are compiled (cached on disk)."""
+
+import numpy as np
+import pytest
+
+from dct_mount_sim.metrics import compute_metrics
+from dct_mount_sim.params import load_config
+from dct_mount_sim.physics.driveline import DrivelineData
+from dct_mount_sim.physics.steady import initial_state
+from dct_mount_sim.plant import Plant
+from dct_mount_sim.solvers.kernels import full_rhs
+from dct_mount_sim.solvers.monolithic import kernel_args, run_monolithic
+
+pytestmark = pytest.mark.slow
+
+
+def _first(t, flag):
+    idx = np.flatnonzero(flag > 0.5)
+    return float(t[idx[0]]) if idx.size else None
+
+
+@pytest.fixture(scope="module")
+def start_runs():
+    return {nm: run_monolithic(load_config("start", no_mount=nm)) for nm in (False, True)}
+
+
+def test_start_clutch1_locks_near_2s(start_runs):
+    for res in start_runs.values():
+        s = res.signals
+        t_lock = _first(res.time, s["clutch1_locked"])
+        assert t_lock is not None and 1.6 <= t_lock <= 2.3, t_lock
+        # engine followed the ramp to 1800 rpm before the lock
+        i = np.searchsorted(res.time, 1.55)
+        assert s["engine_speed_rad_s"][i] == pytest.approx(1800 * np.pi / 30, rel=0.05)
+        assert s["vehicle_speed_m_s"][-1] > 3.0
+
+
+def test_start_mount_raises_jerk_amplitude(start_runs):
+    cfg = load_config("start")
+    amp = {}
+    for nm, res in start_runs.items():
+        amp[nm] = compute_metrics(res.time, res.signals["jerk_m_s3"], cfg.scenario)["launch"]["jerk_amplitude_m_s3"]
+    assert amp[False] > amp[True]
+
+
+def test_shift_completes_by_3_1s():
+    res = run_monolithic(load_config("shift"))
+    s = res.signals
+    t2 = _first(res.time, s["clutch2_locked"])
+    assert t2 is not None and 2.6 < t2 <= 3.1, t2
+    after = res.time > t2 + 0.05
+    assert np.all(s["clutch1_locked"][after] < 0.5)
+    assert np.all(s["clutch1_torque_n_m"][res.time > 2.75] == 0.0)
+    # speeds match the second-gear ratio after the shift
+    g = load_config("shift").gears
+    ratio = g.ratios[1] * g.final_drive2_ratio
+    tail = res.time > res.time[-1] - 0.3  # averaged over the remaining shuffle oscillation
+    wheel = np.mean(s["vehicle_speed_m_s"][tail]) / 0.35
+    assert np.mean(s["engine_speed_rad_s"][tail]) == pytest.approx(wheel * ratio, rel=0.01)
+    assert np.mean(s["clutch2_disc_speed_rad_s"][tail]) == pytest.approx(np.mean(s["engine_speed_rad_s"][tail]),
+                                                                         rel=1e-3)
+
+
+def test_steady_state_initialisation():
+    # evaluated with the mean engine torque (no harmonics, no reciprocating inertia): a true steady state
+    cfg = load_config("tip_in_out", ["engine.harmonic_amplitudes=[0,0,0]", "engine.reciprocating_mass_kg=1e-9"])
+    plant = Plant(cfg)
+    init = initial_state(cfg, DrivelineData(cfg))
+    x = np.concatenate([init.theta, init.omega, init.xm])
+    ea, da, ma = kernel_args(plant)
+    dx = np.zeros(44)
+    out = np.zeros(10)
+    f2 = cfg.scenario.controller.clutch_clamp_force_n
+    full_rhs(x, init.throttle, 0.0, f2, init.slots[0], init.slots[1], init.mode.copy(), *ea, *da, *ma,
+             np.zeros(15), np.zeros(6), dx, out)
+    t_hs, m_h = out[1], out[2]
+    assert t_hs > 0
+    assert m_h == pytest.approx(-t_hs, rel=1e-6)  # the mounts carry the half-shaft torque
+    g = cfg.gears
+    w_wheel = cfg.scenario.initial.vehicle_speed_m_per_s / cfg.vehicle.wheel_radius_m
+    assert init.omega[0] == pytest.approx(w_wheel * g.ratios[1] * g.final_drive2_ratio, rel=1e-12)
+    assert np.max(np.abs(dx[15:30])) < 1e-3  # rad/s^2: every spring pre-twisted right
+    assert abs(dx[43]) < 1e-6  # body acceleration
+    assert np.max(np.abs(dx[36:42])) < 1e-6  # mounts pre-deflected
+
+
+def test_tip_in_out_runs_and_reacts():
+    cfg = load_config("tip_in_out")
+    res = run_monolithic(cfg)
+    m = compute_metrics(res.time, res.signals["jerk_m_s3"], cfg.scenario)
+    a = res.signals["vehicle_accel_m_s2"]
+    assert a[np.searchsorted(res.time, 4.0)] > a[np.searchsorted(res.time, 2.9)] + 0.3  # tip-in accelerates
+    assert m["tip_in"]["jerk_amplitude_m_s3"] > 1.0 and m["tip_out"]["jerk_amplitude_m_s3"] > 1.0
