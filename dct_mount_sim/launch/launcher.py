@@ -46,6 +46,9 @@ NODE_MODULES = {
 }
 SINGLE_PROCESS_MODULE = "dct_mount_sim.ros.single_process"
 RECORDER_MODULE = "dct_mount_sim.ros.recorder_node"
+"""The recorder node (written by the recording side); must be importable to record."""
+RECORDER_DRIVER = "dct_mount_sim.ros.recorder_driver"
+"""Runs RECORDER_MODULE's node with a draining loop and /sim/progress back-pressure."""
 RECORDER_NODE = "recorder"
 
 STOP_GRACE_S = 2.0
@@ -364,7 +367,7 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
           discovery: str = "localhost", timeout_s: float = 10.0, *, record: bool = True,
           backend: str = B.DEFAULT_BACKEND, vehicle_config: str = "", h_comm_s: float = 0.0,
           lead_ticks: int = 50, clock_period_ticks: int = 10, human_period_ticks: int = 1,
-          loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags",
+          loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags", record_pace: bool = True,
           python: str | None = None) -> LaunchHandle:
     """Validate, then start the node set; returns a :class:`LaunchHandle` at once.
 
@@ -395,6 +398,9 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
         Start the recorder.
     backend, vehicle_config, h_comm_s, lead_ticks, clock_period_ticks, human_period_ticks, loop
         Node parameters (see ``docs/interfaces.md``).
+    record_pace : bool
+        Run the recorder through :mod:`dct_mount_sim.ros.recorder_driver` and let sim_clock
+        keep pace with it (complete recordings); False = plain recorder node, no back-pressure.
     keep_run_dir : bool
         Keep the temporary run folder (parameter file, logs, results) after a clean run.
     bags_root : str
@@ -465,14 +471,16 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
     if vehicle_config:
         common["vehicle_config"] = str(Path(vehicle_config).resolve())
     per_node = {u: {"results_dir": str(results_dir), "human_period_ticks": int(human_period_ticks),
-                    "human_topics": "always" if record else "auto"}
+                    "human_topics": "always" if record else "auto", "wait_for_recorder": bool(record)}
                 for u in B.UNIT_NAMES if u not in without}
     per_node["sim_clock"] = {"rtf": float(rtf), "summary_file": str(run_dir / "sim_clock_summary.json")}
     if without:
         per_node["sim_clock"]["external"] = list(without)
     if record:
         per_node["sim_clock"]["wait_for_subscribers"] = sorted(t for t in rec_topics if t != T.STATUS_TOPIC)
-        per_node["sim_clock"]["start_delay_s"] = 0.5
+        per_node["sim_clock"]["start_delay_s"] = 0.2
+        if record_pace:
+            per_node["sim_clock"]["followers"] = [RECORDER_NODE]
         per_node[RECORDER_NODE] = {"topics": list(rec_topics), "topic_types": list(rec_topics.values()),
                                    "output_dir": str(Path(recording_path).parent),
                                    "bag_name": Path(recording_path).name}
@@ -504,7 +512,7 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
 
     try:
         if record:
-            spawn(RECORDER_NODE, "recorder", RECORDER_MODULE)
+            spawn(RECORDER_NODE, "recorder", RECORDER_DRIVER if record_pace else RECORDER_MODULE)
         names = [u for u in B.UNIT_NAMES if u not in without] + ["sim_clock"]
         if single_process:
             spawn("single_process", "node", SINGLE_PROCESS_MODULE, ["--units", ",".join(names)], names)

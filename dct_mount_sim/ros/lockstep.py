@@ -170,6 +170,7 @@ class Participant:
         self.next_tick = 0
         self._last_progress = time.monotonic()
         self._started = False
+        self._created = time.monotonic()
         self._initial = None
         self._results = None
         if results_dir:
@@ -264,11 +265,17 @@ class Participant:
         if self.on_outputs is not None:
             self.on_outputs(k, out)
 
+    start_gate = None
+    """Optional callable -> bool: True once the initial outputs may be published (e.g. the
+    recorder subscribes to every recorded output topic); waited for at most ``timeout_s``."""
+
     def poll(self, now: float) -> float | None:
         """Step every tick that is ready; check the timeout. Returns the next wall deadline."""
         if self.finished or self.error is not None:
             return None
         if not self._started:
+            if self.start_gate is not None and not self.start_gate() and now - self._created < self.timeout_s:
+                return now + 0.02
             self.start()
         stepped = False
         # no tick before the first grant; then at most lead_ticks ahead of /clock
@@ -379,6 +386,10 @@ class SimClock:
     start_delay_s : float
         Extra wall seconds between "everyone is there" and the grant of tick 0 (lets late
         subscriptions finish matching).
+    followers : list of str
+        Names on ``/sim/progress`` that are not units but must keep up (the recorder driver):
+        they count in the minimum tick, so the run never gets more than ``lead_ticks``
+        ahead of them.
     linger_s : float
         Keep re-publishing the final ``/clock`` this long after the end (wall s).
     """
@@ -388,7 +399,7 @@ class SimClock:
     def __init__(self, node, config, units: dict, n_ticks: int, rtf: float = 0.0, lead_ticks: int = 50,
                  clock_period_ticks: int = 10, timeout_s: float = 10.0, status_period_s: float = 0.5,
                  wait_for_subscribers=(), linger_s: float = 0.5, topic_names: dict | None = None,
-                 summary_file: str = "", external=(), start_delay_s: float = 0.0):
+                 summary_file: str = "", external=(), start_delay_s: float = 0.0, followers=()):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
@@ -414,7 +425,11 @@ class SimClock:
         owner = {s.name: uname for uname, u in units.items() for s in u.outputs}
         self.producers_of = {u: sorted({owner[s.name] for s in units[u].inputs}) for u in units}
         self.ticks = {u: -1 for u in units}
-        self.progress_topic = {}
+        self.followers = [f for f in followers if f not in units]
+        for f in self.followers:  # e.g. the recorder: paces the run, steps no unit
+            self.ticks[f] = -1
+            self.producers_of[f] = []
+        self.progress_topic = {f: T.PROGRESS_TOPIC for f in self.followers}
         self.subscriptions = []
         self.external = [u for u in external if u in units]
         bad = [u for u in external if u not in units]
@@ -584,6 +599,8 @@ class SimClock:
             return "not seen yet"
         if k >= self.n_ticks:
             return "done"
+        if u in self.followers:
+            return "its own progress (follower)" if k <= self.completed() else "nothing"
         late = [p for p in self.producers_of[u] if self.ticks[p] < k]
         if late:
             return "inputs from " + ", ".join(late)

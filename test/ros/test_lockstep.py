@@ -57,3 +57,18 @@ def test_rtf_pacing_reports_status(domain_id):
     assert 0.0 < r["rtf"] <= 1.05  # never faster than asked (pacing), small rounding allowance
     assert r["overruns"] is not None
     assert_bit_identical(h.results_dir, dummy_reference(ov))
+
+
+def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
+    """Free-running with recording: sim_clock follows the recorder, so no message is lost."""
+    from dct_mount_sim.recording.bag_reader import bag_info
+
+    ov = ["scenario.duration_s=1.5"]  # 1501 messages per topic: more than the recorder's history
+    h = start("dummy", backend=TESTING, overrides=ov, record=True, record_dir=str(tmp_path / "bag"),
+              domain_id=domain_id, keep_run_dir=True, timeout_s=30.0)
+    assert wait_or_stop(h, 180) == 0, h.error
+    assert h.result["recording_complete"] is True, h.result.get("recording_missing")
+    info = bag_info(tmp_path / "bag")
+    assert info["topics"]["/vehicle/jerk"]["count"] == 1501
+    assert info["topics"]["/dct/gear_command"]["count"] == 1501
+    assert_bit_identical(h.results_dir, dummy_reference(ov))

@@ -57,6 +57,7 @@ def test_launch_cli_records_and_writes_json(domain_id, tmp_path):
     doc = json.loads(out.read_text())
     assert {"scenario", "mount", "sim_time_s", "wall_time_s", "metrics", "rtf", "recording"} <= set(doc)
     assert doc["scenario"] == "start" and doc["recording"] == str(bag.resolve())
+    assert doc["recording_complete"] is True, doc.get("recording_missing")
     # same metrics as `simulate --runner cosim` (same jerk rows, computed the same way)
     from dct_mount_sim.cli import result_json
     from dct_mount_sim.cosim.runner import run_cosim

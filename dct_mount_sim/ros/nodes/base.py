@@ -45,6 +45,8 @@ PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
     "results_dir": ("", "write <results_dir>/<unit>.npz (all output ports, every tick) at the end"),
     "human_period_ticks": (1, "publish the human-facing topics every this many ticks"),
     "human_topics": ("auto", "human-facing topics: auto (only while someone subscribes) | always | off"),
+    "wait_for_recorder": (False, "before the initial outputs, wait (up to timeout_s) until every recorded "
+                                 "output topic has its subscribers (consumers + recorder)"),
 }
 
 CLOCK_PARAMS: dict[str, tuple[object, str]] = {
@@ -54,6 +56,7 @@ CLOCK_PARAMS: dict[str, tuple[object, str]] = {
     "linger_s": (0.5, "keep publishing the final /clock this long (wall s)"),
     "external": (Parameter.Type.STRING_ARRAY, "participants run by outside nodes (followed on their port topic)"),
     "start_delay_s": (0.0, "wall s between all participants (and subscribers) present and the grant of tick 0"),
+    "followers": (Parameter.Type.STRING_ARRAY, "non-unit /sim/progress names to keep pace with (recorder)"),
     "summary_file": ("", "write the run summary (ticks, wall time, achieved rtf, overruns) as JSON here"),
 }
 
@@ -171,6 +174,23 @@ class ParticipantNode(Node):
             topic_names=self.topic_names,
             on_outputs=on_outputs, progress_period_ticks=self.params["clock_period_ticks"])
         self.h_ns = self.participant.h_ns
+        if self.params["wait_for_recorder"]:
+            self.participant.start_gate = self._recorder_gate()
+
+    def _recorder_gate(self):
+        """Callable: every human-facing publisher has a subscriber, every command topic its
+        consumer units plus one (the recorder)."""
+        needs = [(p, 1) for p in self._human_pubs]
+        ports = T.port_table(self.units)
+        for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
+            if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
+                continue
+            carried = {p for p, _o, _s in ot.ports}
+            consumers = {u for u, un in self.units.items() for s in un.inputs
+                         if s.name in carried and ports[s.name] == ot}
+            pub = next(pb for names, pb, _c, _f in self.participant._pubs if names[0] == ot.ports[0][0])
+            needs.append((pub, len(consumers) + 1))
+        return lambda: all(p.get_subscription_count() >= n for p, n in needs)
 
     def human_publisher(self, key: str):
         """Publisher of human-facing topic ``key`` (name from parameter ``topics.<key>``)."""

@@ -1,0 +1,158 @@
+"""Run the recorder node with a draining wait loop and lockstep back-pressure.
+
+``python -m dct_mount_sim.ros.recorder_driver --ros-args ...`` creates the recorder node of
+:mod:`dct_mount_sim.ros.recorder_node` (same node name ``recorder``, same parameters, same
+bag) but spins it differently:
+
+* one persistent rcl wait set over all its subscriptions; every wake takes *every* ready
+  message of every subscription (instead of one executor pass per message), so a recorder
+  that fell behind catches up in batches;
+* it publishes ``/sim/progress`` (name ``[recorder]``, stamp = the newest stamp it has written
+  on the followed topic, parameter ``follow_topic``, default ``/dct/clutch_command``: a
+  lockstep topic stamped every tick). ``sim_clock`` with ``followers: [recorder]`` then never
+  lets the simulation run more than ``lead_ticks`` ahead of what is in the bag, so the
+  recorder's keep-last history cannot overflow and the recording is complete.
+
+Timers and services of the node (graph discovery of untyped topics) are served by an executor
+pass every 0.25 s. SIGINT/SIGTERM: drain what has arrived (at most 1 s), close the bag, exit 0.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import ExitStack
+
+from . import cdr
+from . import topics as T
+from .lockstep import StopRequest
+
+FOLLOW_DEFAULT = "/dct/clutch_command"
+PROGRESS_MIN_PERIOD_S = 0.002
+"""At most one progress heartbeat per this many wall seconds (plus one at each stop)."""
+
+
+def _dispatch(sub, taken) -> None:
+    from rclpy.subscription import Subscription
+
+    msg, info = taken
+    if sub._callback_type is Subscription.CallbackType.MessageOnly:
+        sub.callback(msg)
+    else:
+        sub.callback(msg, info)
+
+
+def run(node, stop: StopRequest, follow_topic: str) -> None:
+    """Drain loop until ``stop``; publishes progress on :data:`topics.PROGRESS_TOPIC`."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from sensor_msgs.msg import JointState
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    progress = node.create_publisher(JointState, T.PROGRESS_TOPIC, T.progress_qos())
+    codec = cdr.JointStateCodec(("recorder",), (0, 0, 0))
+    follow = node.resolve_topic_name(follow_topic)
+    last_ns = [0]
+    progress.publish(codec.encode(0))  # present: sim_clock may grant tick 0
+    sent_ns, sent_wall = 0, time.monotonic()
+    subs = list(node.subscriptions)
+    next_housekeeping = time.monotonic()
+    while stop.signum is None and node.context.ok():
+        now = time.monotonic()
+        if now >= next_housekeeping or len(node.subscriptions) != len(subs):
+            for _ in range(3):
+                executor.spin_once(timeout_sec=0.0)
+            subs = list(node.subscriptions)
+            next_housekeeping = time.monotonic() + 0.25
+        with ExitStack() as stack:
+            for s in subs:
+                stack.enter_context(s.handle)
+            stack.enter_context(node.context.handle)
+            ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
+            ws.clear_entities()
+            for s in subs:
+                ws.add_subscription(s.handle)
+            while stop.signum is None and time.monotonic() < next_housekeeping:
+                ws.wait(100_000_000)
+                ready = set(ws.get_ready_entities("subscription"))
+                busy = True
+                while busy:  # take everything that is there, round-robin over topics
+                    busy = False
+                    for s in subs:
+                        if s.handle.pointer not in ready:
+                            continue
+                        taken = s.handle.take_message(s.msg_type, s.raw)
+                        if taken is None:
+                            continue
+                        busy = True
+                        _dispatch(s, taken)
+                        if s.topic_name == follow and s.raw:
+                            last_ns[0] = max(last_ns[0], cdr.decode_stamp(taken[0]))
+                now = time.monotonic()
+                if last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S:
+                    progress.publish(codec.encode(last_ns[0]))
+                    sent_ns, sent_wall = last_ns[0], now
+                ws.clear_entities()
+                for s in subs:
+                    ws.add_subscription(s.handle)
+    # stop: what already arrived still goes into the bag (at most 1 s)
+    deadline = time.monotonic() + 1.0
+    idle = 0
+    while idle < 3 and time.monotonic() < deadline and node.context.ok():
+        got = False
+        for s in list(node.subscriptions):
+            with s.handle:
+                while True:
+                    taken = s.handle.take_message(s.msg_type, s.raw)
+                    if taken is None:
+                        break
+                    got = True
+                    _dispatch(s, taken)
+        idle = 0 if got else idle + 1
+        time.sleep(0.01)
+    if last_ns[0] > sent_ns:
+        progress.publish(codec.encode(last_ns[0]))
+
+
+def main(args=None) -> int:
+    import rclpy
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.signals import SignalHandlerOptions
+
+    from dct_mount_sim.recording.errors import BagError
+
+    from .recorder_node import Recorder
+
+    stop = StopRequest()
+    stop.install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    rc = 0
+    try:
+        try:
+            node = Recorder()
+            follow = node.declare_parameter(
+                "follow_topic", FOLLOW_DEFAULT,
+                ParameterDescriptor(description="lockstep topic whose newest stamp is reported on /sim/progress"),
+            ).value
+        except (ValueError, BagError) as exc:
+            print(f"recorder: {exc}", file=sys.stderr)
+            return 1
+        try:
+            run(node, stop, follow)
+        except BagError as exc:
+            print(f"recorder: {exc}", file=sys.stderr)
+            rc = 1
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
