@@ -15,6 +15,8 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + package_name + "/config/ros", glob("config/ros/*.yaml")),
+        ("share/" + package_name + "/config/foxglove", glob("config/foxglove/*.json")),
     ],
     install_requires=["numpy", "scipy", "PyYAML", "numba", "matplotlib", "mcap"],
     extras_require={"dask": ["dask[distributed]"]},
@@ -27,6 +29,14 @@ setup(
     entry_points={
         "console_scripts": [
             "dct-mount-sim = dct_mount_sim.cli:main",
+            # one per node, so `ros2 run dct_mount_sim NAME` works in a ROS 2 workspace
+            "engine = dct_mount_sim.ros.nodes.engine_node:main",
+            "driveline = dct_mount_sim.ros.nodes.driveline_node:main",
+            "mount_vehicle = dct_mount_sim.ros.nodes.mount_vehicle_node:main",
+            "shift_controller = dct_mount_sim.ros.nodes.shift_controller_node:main",
+            "driver = dct_mount_sim.ros.nodes.driver_node:main",
+            "sim_clock = dct_mount_sim.ros.nodes.sim_clock_node:main",
+            "recorder = dct_mount_sim.ros.recorder_node:main",
         ],
     },
 )

@@ -11,9 +11,10 @@ initial:
 controller:
   clutch_clamp_force_n: 4500.0
   shift_start_s: -1.0
-  tip_throttle_high: 0.6
+  tip_throttle_high: 0.35
 driver:
-  pedal: [[0.0, 0.0], [3.0, 0.0], [3.0001, 1.0], [4.5, 1.0], [4.5001, 0.0], [10.0, 0.0]]
+  # pedal step with a 0.15 s rise/fall (the torque build-up of the intake manifold, not modelled)
+  pedal: [[0.0, 0.0], [3.0, 0.0], [3.15, 1.0], [4.5, 1.0], [4.65, 0.0], [10.0, 0.0]]
 events:
   tip_in: [3.0, 4.5]
   tip_out: [4.5, 6.0]

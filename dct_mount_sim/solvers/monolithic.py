@@ -36,11 +36,31 @@ def kernel_args(plant: Plant):
             (mv.vp, mv.minv, mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl, mv.arm))
 
 
-def _nonfinite_subsystem(x):
-    bad = ~np.isfinite(x)
-    if bad[:30].any():
+def _block_name(x):
+    if not np.all(np.isfinite(x[:30])):
         return "driveline"
-    return "mount_vehicle"
+    if not np.all(np.isfinite(x[30:])):
+        return "mount_vehicle"
+    return None
+
+
+def _locate_nonfinite(x_start, mode_start, n_sub, h, args, t0):
+    """Replay a failed communication step one RK4 step at a time; return the time the state
+    first went non-finite and the subsystem it started in (the blocks contaminate each other
+    within one step, so the origin is the block that had grown most, relative to its size,
+    in the last finite step)."""
+    x = x_start.copy()
+    mode = mode_start.copy()
+    out = np.zeros(10)
+    thr, fn1, fn2, s1, s2, eargs, dargs, margs = args
+    x_prev = x.copy()
+    for k in range(n_sub):
+        x_prev[:] = x
+        advance_monolithic(x, 1, h, thr, fn1, fn2, s1, s2, mode, *eargs, *dargs, *margs, out)
+        if _block_name(x) is not None:
+            growth = [np.max(np.abs(x_prev[sl]) / (np.abs(x_start[sl]) + 1.0)) for sl in (slice(0, 30), slice(30, 44))]
+            return t0 + (k + 1) * h, ("driveline", "mount_vehicle")[int(np.argmax(growth))]
+    return t0 + n_sub * h, _block_name(x) or "driveline"
 
 
 def sample_row(t, x, mode, out, throttle, plant: Plant):
@@ -128,13 +148,17 @@ def run_monolithic(cfg: Config, progress=None) -> SimResult:
             if want != slots[path] and mode[M_LOCK1 + path] < 0.5 and applied.clutch_force_n[path] == 0.0:
                 apply_gear_change(x[0:15], x[15:30], path, slots[path], want, dd.gear_table)
                 slots[path] = want
+        x_start, mode_start = x.copy(), mode.copy()
         t0 = _time.perf_counter()
         ok = advance_monolithic(x, n_sub, h, thr, applied.clutch_force_n[0], applied.clutch_force_n[1],
                                 slots[0], slots[1], mode, *eargs, *dargs, *margs, out)
         wall += _time.perf_counter() - t0
         if not ok:
-            raise SimulationError(f"state became non-finite at t = {t_n + h_comm:.4f} s in subsystem "
-                                  f"'{_nonfinite_subsystem(x)}' (try a smaller solver.step_s)")
+            t_bad, name = _locate_nonfinite(x_start, mode_start, n_sub, h, (
+                thr, applied.clutch_force_n[0], applied.clutch_force_n[1], slots[0], slots[1], eargs, dargs, margs),
+                t_n)
+            raise SimulationError(f"state became non-finite at t = {t_bad:.5f} s in subsystem '{name}' "
+                                  "(try a smaller solver.step_s)")
         if (n + 1) % every == 0:
             rows.append(sample_row((n + 1) * h_comm, x, mode, out, thr, plant))
         if progress is not None and n % max(1, n_ticks // 50) == 0:
