@@ -52,7 +52,9 @@ def test_shift_completes_by_3_1s():
     assert t2 is not None and 2.6 < t2 <= 3.1, t2
     after = res.time > t2 + 0.05
     assert np.all(s["clutch1_locked"][after] < 0.5)
-    assert np.all(s["clutch1_torque_n_m"][res.time > 2.75] == 0.0)
+    c = load_config("shift").scenario.controller
+    released = res.time > c.shift_start_s + c.shift_torque_phase_s + 2e-3  # command latency
+    assert np.all(s["clutch1_torque_n_m"][released] == 0.0)
     # speeds match the second-gear ratio after the shift
     g = load_config("shift").gears
     ratio = g.ratios[1] * g.final_drive2_ratio
