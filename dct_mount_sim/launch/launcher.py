@@ -138,6 +138,7 @@ class LaunchHandle:
     result: dict | None = None
     t_start: float = field(default_factory=time.monotonic)
     _stop_signal: int | None = None
+    _next_cpu_sample: float = 0.0
     _finishing: bool = False
 
     # ------------------------------------------------------------------------------------------
@@ -155,10 +156,15 @@ class LaunchHandle:
             self.returncode = 128 + self._stop_signal
             return self.returncode
         nodes = [c for c in self.children if c.role == "node"]
+        now = time.monotonic()
+        sample = now >= self._next_cpu_sample
+        if sample:
+            self._next_cpu_sample = now + 0.2
         for c in self.children:
             code = c.proc.poll()
             if code is None:
-                c.sample_cpu()
+                if sample:
+                    c.sample_cpu()
                 continue
             if c.role == "recorder" or code != 0:
                 who = f"node '{c.name}'" if c.role == "node" else f"recorder '{c.name}'"

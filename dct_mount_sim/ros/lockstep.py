@@ -171,6 +171,7 @@ class Participant:
         self._last_progress = time.monotonic()
         self._started = False
         self._created = time.monotonic()
+        self._stall_reported = -1
         self._initial = None
         self._results = None
         if results_dir:
@@ -265,6 +266,11 @@ class Participant:
         if self.on_outputs is not None:
             self.on_outputs(k, out)
 
+    STALL_REPORT_S = 0.3
+    """Wall seconds without a step after which the exact tick is sent on /sim/progress."""
+    BACKSTOP_FACTOR = 2.0
+    """A participant gives up after BACKSTOP_FACTOR * timeout_s (sim_clock after timeout_s)."""
+
     start_gate = None
     """Optional callable -> bool: True once the initial outputs may be published (e.g. the
     recorder subscribes to every recorded output topic); waited for at most ``timeout_s``."""
@@ -321,10 +327,19 @@ class Participant:
                 self.finished = True
                 self.write_results()
                 return None
-        if now - self._last_progress > self.timeout_s:
+        idle = now - self._last_progress
+        if idle > self.STALL_REPORT_S and self._stall_reported != self.next_tick:
+            # blocked: tell sim_clock the exact tick (heartbeats are otherwise every N ticks)
+            self._stall_reported = self.next_tick
+            self._progress_pub.publish(self._progress_codec.encode(self.next_tick * self.h_ns))
+        # sim_clock, which sees every participant, diagnoses a stall after timeout_s; this
+        # participant's own verdict is the backstop (sim_clock gone or hung)
+        if idle > self.BACKSTOP_FACTOR * self.timeout_s:
             self._fail(self.waiting_description())
             return None
-        return self._last_progress + self.timeout_s + 1e-3
+        if idle <= self.STALL_REPORT_S:
+            return self._last_progress + self.STALL_REPORT_S + 1e-3
+        return self._last_progress + self.BACKSTOP_FACTOR * self.timeout_s + 1e-3
 
     def waiting_description(self) -> str:
         """One line saying what this participant has been waiting for."""
@@ -332,14 +347,15 @@ class Participant:
         if n >= self.n_ticks:
             return (f"{self.name}: finished all {self.n_ticks} ticks but sim_clock did not confirm the end "
                     f"on {T.CLOCK_TOPIC} within {self.timeout_s:g} s")
+        wait = self.BACKSTOP_FACTOR * self.timeout_s
         missing = [(topic, ot) for (topic, ot), buf in zip(self._in_info, self._in_buf, strict=True)
                    if n not in buf]
         if missing:
             what = ", ".join(f"{ot.unit} ({topic}: {', '.join(p for p, _o, _s in ot.ports)})"
                              for topic, ot in missing)
-            return f"{self.name}: no input for tick {n} within {self.timeout_s:g} s: waiting for {what}"
+            return f"{self.name}: no input for tick {n} within {wait:g} s: waiting for {what}"
         return (f"{self.name}: no grant for tick {n} from sim_clock ({T.CLOCK_TOPIC} at tick "
-                f"{self.clock_tick}, lead {self.lead_ticks}) within {self.timeout_s:g} s")
+                f"{self.clock_tick}, lead {self.lead_ticks}) within {wait:g} s")
 
     def write_results(self) -> str | None:
         """Write ``<results_dir>/<unit>.npz``: ``t_s`` (s, length N + 1) and one array per output port.
@@ -600,19 +616,25 @@ class SimClock:
         if k >= self.n_ticks:
             return "done"
         if u in self.followers:
-            return "its own progress (follower)" if k <= self.completed() else "nothing"
+            return "nothing (follower)"
         late = [p for p in self.producers_of[u] if self.ticks[p] < k]
         if late:
             return "inputs from " + ", ".join(late)
         if k >= self.published_tick + self.lead_ticks:
             return "grant (/clock)"
-        return "stepping"
+        return "nothing (its inputs are there)"
 
     def stall_description(self) -> str:
-        laggards = [u for u, k in self.ticks.items() if k == self.completed()]
+        """Who holds the run up: the slowest participants, the ones not waiting for others first."""
+        c = self.completed()
+        laggards = [u for u, k in self.ticks.items() if k == c]
+        roots = [u for u in laggards if not self.waiting_for(u).startswith("inputs from")]
+        head = ""
+        if roots:
+            head = (f"{', '.join(roots)} stopped answering at tick {c} (no output although its inputs "
+                    "are there); ")
         parts = [f"{u} at tick {self.ticks[u]} waiting for {self.waiting_for(u)}" for u in laggards]
-        return (f"sim_clock: no lockstep progress for {self.timeout_s:g} s at tick {self.completed()}: "
-                + "; ".join(parts))
+        return f"sim_clock: no lockstep progress for {self.timeout_s:g} s at tick {c}: {head}" + "; ".join(parts)
 
     def achieved_rtf(self, now: float) -> float:
         if self.t0 is None:

@@ -143,3 +143,47 @@ def test_launch_cli_bad_scenario_exit_2():
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
     assert len(p.stderr.strip().splitlines()) == 1 and "scenario" in p.stderr
+
+
+def test_hung_node_times_out_naming_it(domain_id):
+    """A node that stops answering (SIGSTOP): the lockstep times out and the error names it."""
+    h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=False,
+              domain_id=domain_id, rtf=1.0, timeout_s=3.0)
+    victim = next(c for c in h.children if c.name == "mount_vehicle")
+    try:
+        assert wait_for_clock(domain_id, 0.3), "the run did not start"
+        victim.proc.send_signal(signal.SIGSTOP)
+        rc = wait_or_stop(h, 60)
+    finally:
+        if victim.proc.poll() is None:
+            victim.proc.send_signal(signal.SIGCONT)
+        h.stop()
+    assert rc != 0
+    assert "mount_vehicle" in h.error
+    assert all(c.proc.poll() is not None for c in h.children)
+
+
+def test_remapping_works(domain_id):
+    """A global remap of a lockstep topic (-r) applies to publisher and subscriber alike."""
+    import yaml
+
+    ov = ["scenario.duration_s=0.1"]
+    h = start("dummy", backend=TESTING, overrides=ov, record=False, domain_id=domain_id, without=("driver",),
+              keep_run_dir=True, timeout_s=30.0)
+    # the launched nodes read /cosim/driver/outputs; an outside driver publishes it under another
+    # name and is remapped back
+    extra = h.run_dir / "driver.yaml"
+    extra.write_text(yaml.safe_dump({"/driver": {"ros__parameters": {"results_dir": str(h.results_dir),
+                                                                     "topics.driver_outputs": "/elsewhere"}}}))
+    ext = subprocess.Popen([sys.executable, "-m", "dct_mount_sim.ros.single_process", "--units", "driver",
+                            "--ros-args", "--params-file", str(h.run_dir / "params.yaml"), "--params-file",
+                            str(extra), "-r", "/elsewhere:=/cosim/driver/outputs"],
+                           env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)))
+    try:
+        rc = wait_or_stop(h, 120)
+        assert ext.wait(timeout=30) == 0
+    finally:
+        if ext.poll() is None:
+            ext.kill()
+    assert rc == 0, h.error
+    assert_bit_identical(h.results_dir, dummy_reference(ov))
