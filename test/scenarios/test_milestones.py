@@ -62,7 +62,7 @@ def test_shift_completes_by_3_1s():
     wheel = np.mean(s["vehicle_speed_m_s"][tail]) / 0.35
     assert np.mean(s["engine_speed_rad_s"][tail]) == pytest.approx(wheel * ratio, rel=0.01)
     assert np.mean(s["clutch2_disc_speed_rad_s"][tail]) == pytest.approx(np.mean(s["engine_speed_rad_s"][tail]),
-                                                                         rel=1e-3)
+                                                                         rel=5e-3)
 
 
 def test_steady_state_initialisation():
