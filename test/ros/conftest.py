@@ -1,4 +1,4 @@
-"""Fixtures of the ROS tier: one ROS domain per test, launch helpers, reference runs."""
+"""Fixtures of the ROS tier: one ROS domain per test (helpers in ros_helpers.py)."""
 
 from __future__ import annotations
 
@@ -6,12 +6,10 @@ import fcntl
 import random
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 LOCK_DIR = Path("/tmp/dct_mount_sim_ros_test_domains")
 DOMAINS = range(1, 60)  # 60..99 belong to the recording tests
-TESTING = "dct_mount_sim.ros.testing_units"
 
 
 @pytest.fixture
@@ -35,59 +33,3 @@ def domain_id(monkeypatch):
             f.close()
         return
     pytest.skip("no free ROS domain id")
-
-
-def assert_bit_identical(results_dir: Path, reference: dict, rows=slice(None)) -> None:
-    """Each node's results file equals ``reference`` ({unit: {port: array}}) bit for bit."""
-    for unit, ports in reference.items():
-        with np.load(Path(results_dir) / f"{unit}.npz") as d:
-            for port, ref in ports.items():
-                got = d[port][rows]
-                assert got.shape == ref.shape, f"{unit}.{port}: shape {got.shape} != {ref.shape}"
-                assert np.array_equal(got.view(np.int64), ref.view(np.int64)), f"{unit}.{port} differs"
-
-
-def dummy_reference(overrides) -> dict:
-    """Reference outputs of the testing units, rows = stamps 0..N (as in the results files)."""
-    from dct_mount_sim.ros import backend as B
-    from dct_mount_sim.ros import testing_units as tu
-
-    cfg = tu.load_config("dummy", list(overrides))
-    return tu.run_reference(tu.build_units(cfg), B.n_ticks(cfg))
-
-
-def wait_or_stop(handle, timeout: float):
-    """handle.wait with a generous bound (avoid hangs); stops the run if it did not end."""
-    rc = handle.wait(timeout=timeout)
-    if rc is None:
-        handle.stop()
-        pytest.fail(f"run did not end within {timeout} s; error: {handle.error}")
-    return rc
-
-
-def wait_for_clock(domain_id: int, min_time_s: float, timeout_s: float = 90.0) -> bool:
-    """Block until /clock on ``domain_id`` reaches ``min_time_s`` (True) or ``timeout_s`` passes."""
-    import time
-
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    seen = [0.0]
-    try:
-        node = rclpy.create_node("test_clock_watch", context=ctx)
-        node.create_subscription(Clock, "/clock", lambda m: seen.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
-                                 10)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        deadline = time.monotonic() + timeout_s
-        while seen[0] < min_time_s and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
-    return seen[0] >= min_time_s

@@ -9,7 +9,7 @@ import sys
 import time
 
 import pytest
-from conftest import TESTING, assert_bit_identical, dummy_reference, wait_for_clock, wait_or_stop
+from ros_helpers import TESTING, assert_bit_identical, dummy_reference, wait_for_clock, wait_or_stop
 
 from dct_mount_sim.launch import LaunchError, start
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import TESTING, assert_bit_identical, dummy_reference, wait_or_stop
+from ros_helpers import TESTING, assert_bit_identical, dummy_reference, wait_or_stop
 
 from dct_mount_sim.launch import start
 

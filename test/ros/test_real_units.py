@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import assert_bit_identical, wait_or_stop
+from ros_helpers import assert_bit_identical, wait_or_stop
 
 from dct_mount_sim.launch import start
 
