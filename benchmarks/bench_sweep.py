@@ -1,0 +1,74 @@
+"""Benchmark: a 3 x 3 stiffness-damping sweep of the start scenario against one run.
+
+    .venv/bin/python benchmarks/bench_sweep.py [--jobs N] [--duration S] [--quick]
+
+Prints the wall time of one run (in-process, numba cache warm: load_config + run_monolithic),
+of one ``dct-mount-sim simulate`` process (interpreter start and imports included), of the
+3 x 3 sweep (``run_sweep``, spawned worker pool included), and the ratios. Target: sweep <
+10 x one run on 2 cores (ideal 9 / jobs plus the pool start-up). ``--quick`` shortens the
+simulated time for a smoke test (pytest). The machine's load average is printed too: on a
+shared machine the figures are only as good as the idle CPUs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+GRID = {"mount.stiffness_scale": ["1/3", "1", "3"], "mount.damping_scale": ["1/3", "1", "3"]}
+
+
+def one_run(duration: float | None) -> float:
+    from dct_mount_sim.params import load_config
+    from dct_mount_sim.solvers.monolithic import run_monolithic
+
+    ov = [f"scenario.duration_s={duration}"] if duration else []
+    t0 = time.perf_counter()
+    run_monolithic(load_config("start", ov))
+    return time.perf_counter() - t0
+
+
+def one_cli(duration: float | None) -> float:
+    cmd = [sys.executable, "-m", "dct_mount_sim.cli", "simulate", "start"]
+    if duration:
+        cmd += ["--set", f"scenario.duration_s={duration}"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    from dct_mount_sim.studies.runner import default_jobs
+    from dct_mount_sim.studies.sweep import run_sweep
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs available)")
+    ap.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
+    ap.add_argument("--quick", action="store_true", help="smoke test: 0.6 s simulated")
+    args = ap.parse_args(argv)
+    duration = 0.6 if args.quick and args.duration is None else args.duration
+    jobs = args.jobs or default_jobs()
+    one_run(0.05)  # warm: imports, numba cache
+    t_one = min(one_run(duration) for _ in range(1 if args.quick else 2))
+    t_cli = one_cli(duration)
+    ov = [f"scenario.duration_s={duration}"] if duration else []
+    t0 = time.perf_counter()
+    res = run_sweep("start", GRID, jobs=jobs, overrides=ov, progress=False)
+    t_sweep = time.perf_counter() - t0
+    n = len(res.cases)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"bench_sweep: start scenario, {duration or 'full'} s simulated, {n} cases, {jobs} jobs, "
+          f"{os.cpu_count()} CPUs, load average {load:.2f}")
+    print(f"  one run (in-process, warm)     {t_one:7.2f} s")
+    print(f"  one simulate process           {t_cli:7.2f} s")
+    print(f"  3x3 sweep ({jobs} workers)        {t_sweep:7.2f} s   ({len(res.failed)} failed cases)")
+    print(f"  ratio sweep / one run          {t_sweep / t_one:7.2f} x   (ideal {n / jobs:.1f} x, target < 10 x)")
+    print(f"  ratio sweep / one process      {t_sweep / t_cli:7.2f} x")
+    return 0 if not res.failed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,205 @@
+"""Run simulation cases on an executor, with a progress bar on stderr.
+
+:func:`run_case` is a module-level function of a picklable :class:`CaseSpec`, so it runs in
+spawned processes (:func:`make_executor`), on a Dask cluster (``Client.get_executor()``) or
+in-process (:class:`InlineExecutor`). It never raises for a bad case: the result holds an
+``error`` string instead of ``metrics``. This module imports only the standard library at
+import time (workers set their thread limits before numpy loads).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """One simulation case.
+
+    Attributes
+    ----------
+    scenario : str
+        Scenario name or YAML path.
+    overrides : tuple of str
+        ``--set`` strings (already normalised: no fractions).
+    no_mount : bool
+    vehicle_path : str or None
+    label : dict
+        The varied values of this case ({key: value}), echoed as ``set`` in the result.
+    signals : tuple of str
+        Signal names (``results.COLUMNS``) to return with the result (for plots).
+    extra_metrics : bool
+        If True, every window's metrics also get the study-only metrics of
+        :func:`dct_mount_sim.studies.metrics.extra_window_metrics` (``jerk_hf_rms_m_s3``,
+        ``jerk_dominant_detrended_hz``).
+    """
+
+    scenario: str
+    overrides: tuple = ()
+    no_mount: bool = False
+    vehicle_path: str | None = None
+    label: dict = field(default_factory=dict, hash=False)
+    signals: tuple = ()
+    extra_metrics: bool = False
+
+
+def run_case(spec: CaseSpec) -> dict:
+    """Load, run (monolithic solver) and measure one case.
+
+    Returns
+    -------
+    dict
+        ``{"set", "metrics", "modes_hz", "sim_wall_time_s", "wall_time_s"}`` (plus ``signals``
+        and ``events`` if asked), or ``{"set", "error", "wall_time_s"}`` with a one-line
+        ``"ErrorType: message"`` when loading, running or measuring failed.
+    """
+    t0 = time.perf_counter()
+    out: dict = {"set": dict(spec.label)}
+    try:
+        from ..metrics import compute_metrics
+        from ..params import load_config
+        from ..physics.mounts import modal_analysis
+        from ..solvers.monolithic import run_monolithic
+
+        cfg = load_config(spec.scenario, list(spec.overrides), no_mount=spec.no_mount,
+                          vehicle_path=spec.vehicle_path)
+        res = run_monolithic(cfg)
+        metrics = compute_metrics(res.time, res.signals["jerk_m_s3"], cfg.scenario)
+        if spec.extra_metrics:
+            from .metrics import extra_window_metrics
+
+            for name, t_a, t_b in cfg.scenario.events:
+                metrics[name].update(extra_window_metrics(res.time, res.signals["jerk_m_s3"], t_a, t_b))
+        out["metrics"] = metrics
+        out["modes_hz"] = [float(f) for f in modal_analysis(cfg).frequencies_hz]
+        out["sim_wall_time_s"] = float(res.wall_time_s)
+        if spec.signals:
+            out["signals"] = {k: res.signals[k] for k in spec.signals}
+            out["events"] = [list(e) for e in cfg.scenario.events]
+    except Exception as exc:  # noqa: BLE001 - a failed case is a result, not a crash
+        out["error"] = error_text(exc)
+    out["wall_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def error_text(exc: BaseException) -> str:
+    """``"ErrorType: message"`` on one line."""
+    msg = " ".join(str(exc).split()) or repr(exc)
+    return f"{type(exc).__name__}: {msg}"
+
+
+# ---------------------------------------------------------------- executors
+class InlineExecutor(cf.Executor):
+    """Runs each task at ``submit`` in the calling process (``--jobs 1``, debugging, tests)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        fut: cf.Future = cf.Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 - delivered through the future
+            fut.set_exception(exc)
+        return fut
+
+
+def _worker_init() -> None:
+    # one thread per worker process: the cases are the parallelism
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def default_jobs() -> int:
+    """Worker count when ``--jobs`` is not given: the CPUs this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def make_executor(jobs: int | None, n_tasks: int | None = None) -> cf.Executor:
+    """A spawn-context :class:`~concurrent.futures.ProcessPoolExecutor` with ``jobs`` workers
+    (capped at ``n_tasks``), or an :class:`InlineExecutor` for one job."""
+    import multiprocessing
+
+    n = default_jobs() if jobs is None else int(jobs)
+    if n_tasks is not None:
+        n = min(n, max(1, n_tasks))
+    if n <= 1:
+        return InlineExecutor()
+    return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_worker_init)
+
+
+# ---------------------------------------------------------------- progress
+class Progress:
+    """``label [#####.....] done/total unit, elapsed, ETA`` on stderr.
+
+    On a terminal the line is redrawn in place; otherwise one line per update (logs, CI).
+    """
+
+    def __init__(self, total: int, label: str, unit: str = "cases", stream=None, enabled: bool = True):
+        self.total, self.label, self.unit = max(1, int(total)), label, unit
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.t0 = time.perf_counter()
+        self.done = 0
+        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def update(self, done: int | None = None, note: str = "") -> None:
+        self.done = self.done + 1 if done is None else int(done)
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        eta = el / self.done * (self.total - self.done) if self.done else float("nan")
+        frac = min(1.0, self.done / self.total)
+        bar = "#" * int(round(25 * frac))
+        eta_s = f"ETA {eta:5.0f} s" if self.done < self.total else "done"
+        line = (f"{self.label} [{bar:<25}] {self.done}/{self.total} {self.unit}, {el:.0f} s elapsed, {eta_s}"
+                + (f"  {note}" if note else ""))
+        if self._tty:
+            self.stream.write("\r\x1b[K" + line + ("\n" if self.done >= self.total else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self._tty and self.done < self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_all(executor: cf.Executor, fn, items: list, progress: Progress | None = None,
+            on_failure=None) -> list:
+    """``[fn(item) for item in items]`` on ``executor``, results in input order.
+
+    A task whose future raises (worker crash, cluster error) gets ``on_failure(item, exc)``
+    as its result (default: re-raise). On interrupt the pending tasks are cancelled.
+    ``progress`` is advanced once per finished task (the caller closes it).
+    """
+    futures = {}
+    try:
+        for i, item in enumerate(items):
+            futures[executor.submit(fn, item)] = i
+        results: list = [None] * len(items)
+        for fut in cf.as_completed(futures):
+            i = futures[fut]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:  # noqa: BLE001
+                if on_failure is None:
+                    raise
+                results[i] = on_failure(items[i], exc)
+            if progress is not None:
+                note = ""
+                r = results[i]
+                if isinstance(r, dict) and "error" in r:
+                    note = "(case failed)"
+                progress.update(note=note)
+        return results
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
