@@ -114,27 +114,49 @@ def cmd_modes(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Main job: start scenario with and without mount, metric table, plot."""
+    """Main job: the start scenario as a ROS 2 node set with recording, the rigid-mount
+    comparison from the monolithic solver, the metric tables and a plot."""
     from .metrics import format_table
     from .solvers.monolithic import run_monolithic
+    from .studies import plots
 
     out_dir = args.out
     os.makedirs(out_dir, exist_ok=True)
+    args.no_mount = False
+    cfg6 = load_from_args(args, scenario="start")
     runs = {}
-    for no_mount in (False, True):
-        args.no_mount = no_mount
-        cfg = load_from_args(args, scenario="start")
-        res = run_monolithic(cfg, progress=_progress_printer(f"start ({cfg.mount_mode})"))
-        runs[cfg.mount_mode] = (cfg, res)
-        print(format_table(result_json(cfg, res)["metrics"], f"start, mount {cfg.mount_mode}"))
+    recording = None
+    if not args.no_ros:
+        from .launch import start
+
+        print("launching the start scenario as a node set (one process per node), recording to bags/ ...",
+              flush=True)
+        handle = start("start", overrides=args.overrides, record=True, vehicle_config=args.vehicle_config or "")
+        rc = handle.wait()
+        if rc != 0:
+            print(f"dct-mount-sim: error: node set failed: {handle.error}", file=sys.stderr)
+            return EXIT_RUN
+        res = handle.result or {}
+        recording = handle.recording_path
+        print(format_table(res.get("metrics", {}), f"start, mount 6dof, ROS node set "
+                           f"(achieved rtf {res.get('rtf') or float('nan'):.2f})"))
+        print(f"recording: {recording}")
         print()
-    try:
-        plots = importlib.import_module("dct_mount_sim.studies.plots")
-        path = os.path.join(out_dir, "start_jerk.png")
-        plots.plot_with_without(runs, path)
-        print(f"plot: {path}")
-    except ModuleNotFoundError:
-        print("plot: dct_mount_sim.studies.plots not available yet")
+    res6 = run_monolithic(cfg6, progress=_progress_printer("start (6dof, monolithic)"))
+    runs["6dof"] = (cfg6, res6)
+    if args.no_ros:
+        print(format_table(result_json(cfg6, res6)["metrics"], "start, mount 6dof (monolithic)"))
+        print()
+    args.no_mount = True
+    cfgr = load_from_args(args, scenario="start")
+    resr = run_monolithic(cfgr, progress=_progress_printer("start (rigid, monolithic)"))
+    runs["rigid"] = (cfgr, resr)
+    print(format_table(result_json(cfgr, resr)["metrics"], "start, mount rigid (monolithic)"))
+    path = os.path.join(out_dir, "start_with_without_mount.png")
+    plots.plot_with_without(runs, path)
+    print(f"\nplot: {path}")
+    if recording:
+        print(f"open {recording} in Foxglove with the layout config/foxglove/dct_mount_sim.json")
     return EXIT_OK
 
 
@@ -157,8 +179,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, metavar="FILE", help="write the modal results as JSON")
     p.add_argument("--print-json", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_modes)
-    p = sub.add_parser("demo", help="the main job: start scenario with and without mount, table and plot")
+    p = sub.add_parser("demo", help="the main job: start scenario as a node set with recording, with/without "
+                       "mount tables and a plot")
     p.add_argument("--out", default="out", help="folder for the plot (default out/)")
+    p.add_argument("--no-ros", action="store_true", help="skip the ROS node set (monolithic runs only)")
     add_config_arguments(p, scenario=False)
     p.set_defaults(func=cmd_demo)
     for mod, name, helptext, adder, runner in (

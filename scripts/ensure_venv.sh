@@ -13,8 +13,13 @@ fi
 stamp="$venv/.dct_mount_sim_installed"
 hash=$(cat "$root/setup.py" "$root/requirements.txt" "$root/package.xml" "$root/pyproject.toml" | sha256sum | cut -c1-16)
 if [[ ! -f "$stamp" || "$(cat "$stamp")" != "$hash" ]]; then
-  echo "[setup] installing dependencies into $venv (first run takes a minute)" >&2
-  "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt"
-  "$venv/bin/python" -m pip install --quiet --no-deps -e "$root"
+  echo "[setup] installing dependencies into $venv (first run takes a minute or two)" >&2
+  log="$venv/install.log"
+  if ! { "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt" &&
+         "$venv/bin/python" -m pip install --quiet --no-deps -e "$root"; } >"$log" 2>&1; then
+    echo "[setup] installation failed; last lines of $log:" >&2
+    tail -n 30 "$log" >&2
+    exit 1
+  fi
   echo "$hash" > "$stamp"
 fi

@@ -135,6 +135,9 @@ class DrivelineUnit(_Base):
     def __init__(self, cfg: Config, plant: Plant | None = None):
         super().__init__(cfg, plant)
         W = self.n_w
+        mv = self.plant.mount
+        rigid = cfg.mount_mode == "rigid"
+        self.g_housing = 0.0 if rigid else float(mv.e_crank @ mv.minv[3:, 3:] @ mv.e_crank)
         self.inputs = (
             PortSpec("torque_waveform", W, "engine torque [N m] over this window"),
             PortSpec("clutch_command", 2, "normal force clutch 1, clutch 2 [N]"),
@@ -212,9 +215,7 @@ class DrivelineUnit(_Base):
             if slot != slots[path] and mode[M_LOCK1 + path] < 0.5 and fn[path] == 0.0:
                 apply_gear_change(x[0:15], x[15:30], path, slots[path], slot, dd.gear_table)
                 slots[path] = slot
-        wi = inputs["wheel_state"]
-        # the half shaft sees the wheel relative to the housing (wheel minus housing rotation)
-        wheel = np.array([self.t(n) - wi[0], wi[1] - wi[4], wi[2] - wi[5], wi[3] - wi[6]])
+        wheel = self._wheel_relative(state, inputs["wheel_state"], n)
         W = self.n_w
         wave = np.empty(4 * W)
         out = np.zeros(9)
@@ -234,8 +235,38 @@ class DrivelineUnit(_Base):
                       dd.stage_stiffness, dd.inertia, dd.sign, dd.gear_table, dd.fd_table,
                       self.cfg.vehicle.wheel_radius_m, np.zeros(15), dx, tmp)
         state.discrete["alpha"] = dx[15:30].copy()
+        state.discrete["last_wave"] = wave
         state.tick += 1
         return self._outputs(n + 1, state, wave, fn, (tmp[2], tmp[3]))
+
+    def _wheel_relative(self, state, wi, n):
+        """Wheel motion relative to the housing at ``t_n`` as (0, angle, speed, accel) for the kernel.
+
+        The mount unit's state is one window old (``t_(n-1)``): wheel and housing rotation are
+        extrapolated to ``t_n``, and the housing's inertial response to the change of this unit's
+        own housing moment over ``[t_(n-1), t_n]`` (known from the last window's waveform) is
+        added, ``d2(psi)/dt2 = g (M_h - M_h(t_(n-1)))`` with ``g = e^T J^-1 e``: the engine-order
+        vibration of the housing is mass-controlled, and it is what the extrapolation cannot
+        predict (docs/cosim.md)."""
+        tau = self.t(n) - wi[0]
+        th = wi[1] + wi[2] * tau + 0.5 * wi[3] * tau * tau
+        om = wi[2] + wi[3] * tau
+        psi = wi[4] + wi[5] * tau + 0.5 * wi[6] * tau * tau
+        psi_d = wi[5] + wi[6] * tau
+        psi_dd = wi[6]
+        last = state.discrete.get("last_wave")
+        if last is not None and abs(tau - self.h_comm_s) < 1e-12:
+            W = self.n_w
+            dm = last[3 * W:4 * W] - last[3 * W]
+            dt = self.h_comm_s / (W - 1)
+            g = self.g_housing
+            acc = g * dm
+            vel = np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dt)])
+            pos = np.sum(0.5 * (vel[1:] + vel[:-1]) * dt)
+            psi += pos
+            psi_d += vel[-1]
+            psi_dd += acc[-1]
+        return np.array([0.0, th - psi, om - psi_d, wi[3] - psi_dd])
 
 
 class MountVehicleUnit(_Base):
