@@ -35,30 +35,51 @@ from dct_mount_sim.launch import LaunchError, start  # noqa: E402
 TESTING = "dct_mount_sim.ros.testing_units"
 
 
+_BASELINE: dict = {}
+
+
+def _launch(scenario, backend, duration, record, domain, kw):
+    with tempfile.TemporaryDirectory(prefix="bench_lockstep_") as tmp:
+        h = start(scenario, backend=backend, overrides=[f"scenario.duration_s={duration}"], rtf=0.0,
+                  record=record, record_dir=os.path.join(tmp, "bag") if record else None,
+                  domain_id=domain, timeout_s=60.0, **kw)
+        rc = h.wait(timeout=600)
+        if rc is None:
+            h.stop()
+        return rc, h
+
+
 def run_case(label: str, repeat: int, duration: float, domain: int, backend: str = "dct_mount_sim",
              record: bool = False, **kw) -> dict:
-    """Run one case ``repeat`` times; print and return best / median ticks per second."""
+    """Run one case ``repeat`` times; print and return best / median ticks per second.
+
+    Also prints the CPU time per tick of all processes together (ms), from the difference to a
+    1-tick run of the same layout (start-up and shutdown cancel out): less sensitive to other
+    load on the machine than ticks per second.
+    """
     scenario = "start" if backend == "dct_mount_sim" else "dummy"
-    rates, rtfs = [], []
-    for _ in range(repeat):
-        with tempfile.TemporaryDirectory(prefix="bench_lockstep_") as tmp:
-            try:
-                h = start(scenario, backend=backend, overrides=[f"scenario.duration_s={duration}"], rtf=0.0,
-                          record=record, record_dir=os.path.join(tmp, "bag") if record else None,
-                          domain_id=domain, timeout_s=60.0, **kw)
-            except LaunchError as exc:
-                print(f"{label:<64} FAILED: {exc}", flush=True)
-                return {"label": label, "best": 0.0, "median": 0.0}
-            rc = h.wait(timeout=600)
-            if rc is None:
-                h.stop()
+    rates, rtfs, cpus = [], [], []
+    key = (backend, record, tuple(sorted(kw.items())))
+    try:
+        if key not in _BASELINE:
+            rc, h = _launch(scenario, backend, 0.001, record, domain, kw)
+            _BASELINE[key] = (sum(h.result["cpu_s"].values()), h.n_ticks) if rc == 0 else None
+        for _ in range(repeat):
+            rc, h = _launch(scenario, backend, duration, record, domain, kw)
             if rc != 0:
                 print(f"{label:<64} FAILED: {h.error}", flush=True)
                 return {"label": label, "best": 0.0, "median": 0.0}
             rates.append(float(h.result.get("ticks_per_s") or 0.0))
             rtfs.append(float(h.result.get("rtf") or 0.0))
+            base = _BASELINE.get(key)
+            if base:
+                cpus.append((sum(h.result["cpu_s"].values()) - base[0]) / max(h.n_ticks - base[1], 1) * 1e3)
+    except LaunchError as exc:
+        print(f"{label:<64} FAILED: {exc}", flush=True)
+        return {"label": label, "best": 0.0, "median": 0.0}
     best, med = max(rates), statistics.median(rates)
-    print(f"{label:<64} best {best:6.0f} ticks/s  median {med:6.0f}  (rtf best {max(rtfs):.2f})", flush=True)
+    cpu = f"  CPU {statistics.median(cpus):.2f} ms/tick" if cpus else ""
+    print(f"{label:<64} best {best:6.0f} ticks/s  median {med:6.0f}  (rtf best {max(rtfs):.2f}){cpu}", flush=True)
     return {"label": label, "best": best, "median": med}
 
 
