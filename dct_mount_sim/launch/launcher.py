@@ -260,6 +260,7 @@ class LaunchHandle:
             # rows 1..N = outputs of ticks 0..N-1, the rows the in-process runner reports;
             # vehicle_state = [t s, x m, v m/s, a m/s^2, jerk m/s^3, road load N]
             t, jerk = vs[1:, 0], vs[1:, 4]
+            out["sim_time_s"] = float(t[-1] - t[0])  # as `simulate` reports it
             try:
                 from dct_mount_sim.metrics import compute_metrics
             except ImportError:

@@ -66,6 +66,7 @@ def test_launch_cli_records_and_writes_json(domain_id, tmp_path):
     cfg = load_config("start", [ov, ev])
     expected = json.loads(json.dumps(result_json(cfg, run_cosim(cfg))["metrics"]))
     assert doc["metrics"] == expected and "launch" in expected
+    assert doc["sim_time_s"] == result_json(cfg, run_cosim(cfg))["sim_time_s"]
     info = bag_info(bag)
     assert not info["truncated"]
     n = 101 + 1  # n_ticks = duration/H + 1 ticks, plus the initial outputs
