@@ -705,14 +705,21 @@ def _clock_type():
 
 # ------------------------------------------------------------------------------------------------
 class StopRequest:
-    """Set by SIGINT/SIGTERM; read by :class:`LockstepLoop` at least every 0.1 s."""
+    """Set by SIGINT/SIGTERM; read by :class:`LockstepLoop` at least every 0.1 s.
+
+    Until a loop runs (``deferred`` False: imports, config loading, node construction) a signal
+    raises ``SystemExit(128 + signum)`` at once instead, so start-up never delays an exit.
+    """
 
     def __init__(self):
         self.signum: int | None = None
+        self.deferred = False
 
     def install(self) -> None:
         def handler(signum, _frame):
             self.signum = signum
+            if not self.deferred:
+                raise SystemExit(128 + signum)
 
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, handler)
@@ -780,6 +787,7 @@ class LockstepLoop:
 
     def run(self) -> tuple[int, str | None]:
         """Loop; returns ``(exit code, error message or None)``."""
+        self.stop.deferred = True
         if self.mode == "waitset":
             return self._run_waitset()
         return self._run_executor()

@@ -139,6 +139,7 @@ def main(args=None) -> int:
         except (ValueError, BagError) as exc:
             print(f"recorder: {exc}", file=sys.stderr)
             return 1
+        stop.deferred = True
         try:
             run(node, stop, follow)
         except BagError as exc:
