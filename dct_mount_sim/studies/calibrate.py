@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from ..cli import InputError
 from . import keys as K
-from .runner import CaseSpec, Progress, make_executor, run_all, run_case
+from .runner import CaseSpec, Progress, error_text, make_executor, run_all, run_case
 from .search import SearchSpace, differential_evolution_search, memo_key, population_size
 
 FAILED_TERM = 100.0
@@ -47,6 +47,11 @@ class CalTarget:
     @property
     def run_key(self) -> tuple:
         return (self.scenario, self.mount, self.set)
+
+
+def _failed(spec, exc) -> dict:
+    """Result of a task whose worker failed (crash, cluster error): a failed run."""
+    return {"set": dict(spec.label), "error": error_text(exc)}
 
 
 def parse_target(text: str) -> CalTarget:
@@ -200,7 +205,7 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
                 extra = [f"{k}={v}" for k, v in sets]
                 specs.append(CaseSpec(scen, tuple(base + cand + extra), mount == "rigid", vehicle_path, {},
                                       (), True))
-        results = run_all(ex, run_case, specs, bar)
+        results = run_all(ex, run_case, specs, bar, on_failure=_failed)
         for i, a in enumerate(todo):
             chunk = results[i * len(run_keys):(i + 1) * len(run_keys)]
             cost, rows = cost_terms(tgts, dict(zip(run_keys, chunk, strict=True)))
@@ -219,7 +224,8 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
         if own:
             ex.shutdown(wait=True, cancel_futures=True)
     inside = [h for h in history if space.contains(h["set"])]
-    best = min(inside or history, key=lambda h: h["cost"])
+    best = dict(min(inside or history, key=lambda h: h["cost"]))
+    best["overrides"] = K.overrides_for(infos, best["set"])  # --set strings reproducing the best set
     return {
         "provenance": {
             "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -249,10 +255,18 @@ def yaml_snippet(doc: dict) -> str:
     src = f"calibrated {date}: dct-mount-sim calibrate, targets {cases}"
     vehicle, scenario = {}, {}
     lists: dict = {}
+    whole = {}
+    for o in doc["best"].get("overrides", []):
+        k, _, v = o.partition("=")
+        if v.startswith("["):
+            whole[k] = [float(x) for x in v.strip("[]").split(",")]
     for key, v in doc["best"]["set"].items():
         base, _, idx = key.partition("[")
         if idx:
-            lists.setdefault(base, {})[int(idx.rstrip("]"))] = v
+            if base in whole:
+                vehicle[base] = whole[base]
+            else:
+                lists.setdefault(base, {})[int(idx.rstrip("]"))] = v
             continue
         (vehicle if base.split(".")[0] in K.VEHICLE_SECTIONS else scenario)[base] = v
     out = []
@@ -270,7 +284,9 @@ def yaml_snippet(doc: dict) -> str:
                 common += 1
             for d in range(common, len(parts) - 1):
                 out.append("  " * d + f"{parts[d]}:")
-            out.append("  " * (len(parts) - 1) + f"{parts[-1]}: {{value: {vehicle[base]:.6g}, source: \"{src}\"}}")
+            val = vehicle[base]
+            text = "[" + ", ".join(f"{x:.6g}" for x in val) + "]" if isinstance(val, list) else f"{val:.6g}"
+            out.append("  " * (len(parts) - 1) + f"{parts[-1]}: {{value: {text}, source: \"{src}\"}}")
             prev = parts[:-1]
     if scenario:
         out.append("# scenario files (config/scenarios/*.yaml), plain values")

@@ -14,13 +14,18 @@ import time
 
 from ..cli import InputError
 from . import keys as K
-from .runner import CaseSpec, Progress, make_executor, run_all, run_case
+from .runner import CaseSpec, Progress, error_text, make_executor, run_all, run_case
 from .search import SearchSpace, differential_evolution_search, memo_key, population_size
 
 OBJECTIVES = ("jerk_amplitude", "jerk_max_abs", "jerk_rms")
 DEFAULT_BAND_HZ = (5.0, 20.0)
 PENALTY = 1.0e12
 """Cost of an evaluation whose run failed (config rejected, simulation unstable)."""
+
+
+def _failed(spec, exc) -> dict:
+    """Result of a task whose worker failed (crash, cluster error): a failed evaluation."""
+    return {"set": dict(spec.label), "error": error_text(exc)}
 
 
 def objective_key(name: str) -> str:
@@ -122,7 +127,7 @@ def optimize(scenario: str, bounds, *, objective: str = "jerk_amplitude", window
             if mk not in memo and mk not in {memo_key(b) for b in todo}:
                 todo.append(a)
         specs = [CaseSpec(scenario, overrides_of(a), no_mount, vehicle_path, a) for a in todo]
-        for a, r in zip(todo, run_all(ex, run_case, specs, bar), strict=True):
+        for a, r in zip(todo, run_all(ex, run_case, specs, bar, on_failure=_failed), strict=True):
             rec = {"set": a, "modes_hz": modes_of(a)}
             if "error" in r:
                 rec["error"], val = r["error"], PENALTY

@@ -166,9 +166,13 @@ class Progress:
         self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled and self._tty and self.done < self.total:
-            self.stream.write("\n")
-            self.stream.flush()
+        """End the bar; when fewer tasks ran than the total (a search stopping early), say so."""
+        if not self.enabled or self.done >= self.total:
+            return
+        el = time.perf_counter() - self.t0
+        self.stream.write(("\n" if self._tty else "") + f"{self.label}: finished, {self.done} {self.unit} "
+                          f"in {el:.0f} s\n")
+        self.stream.flush()
 
 
 def run_all(executor: cf.Executor, fn, items: list, progress: Progress | None = None,

@@ -52,7 +52,7 @@ class SweepResult:
             "scenario": self.scenario,
             "mount": self.mount,
             "vary": self.vary,
-            "set": self.overrides,
+            "overrides": self.overrides,
             "wall_time_s": self.wall_time_s,
             "cases": [{k: c[k] for k in keep if k in c} for c in self.cases],
         }

@@ -123,6 +123,8 @@ def test_yaml_snippet_nesting():
     assert "engine:\n  rod_ratio: {value: 0.31" in text and "mount:\n  damping_scale: {value: 0.5" in text
     assert "calibrated 2030-01-02" in text and "mount.left.damping_n_s_per_m: [0] = 300" in text
     assert "controller:\n  speed_pid_kp: 0.03" in text
+    doc["best"]["overrides"] = ["mount.left.damping_n_s_per_m=[300.0, 600.0, 500.0]"]
+    assert "  left:\n    damping_n_s_per_m: {value: [300, 600, 500]" in yaml_snippet(doc)
 
 
 def test_calibrate_cli_tiny(tmp_path, capsys):
