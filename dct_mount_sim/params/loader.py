@@ -70,10 +70,14 @@ def _convert(value, tp, key: str):
     """Convert a YAML value to the annotated type ``tp`` or raise ConfigError."""
     origin = typing.get_origin(tp)
     if tp is float:
-        if isinstance(value, str):  # PyYAML reads '2.0e8' (no exponent sign) as a string
+        if isinstance(value, str):  # PyYAML reads '2.0e8' (no exponent sign) as a string; '1/3' a fraction
             try:
-                value = float(value)
-            except ValueError:
+                if value.count("/") == 1:
+                    num, den = (float(v) for v in value.split("/"))
+                    value = num / den
+                else:
+                    value = float(value)
+            except (ValueError, ZeroDivisionError):
                 raise ConfigError(f"{key}: expected a number, got {value!r}") from None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number, got {value!r}")

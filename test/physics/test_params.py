@@ -44,6 +44,13 @@ def test_bad_input_names_key(override, fragment):
     assert "\n" not in msg
 
 
+def test_fraction_values():
+    cfg = load_config("start", ["mount.stiffness_scale=1/3"])
+    assert cfg.mount.stiffness_scale == pytest.approx(1 / 3)
+    with pytest.raises(ConfigError, match="mount.damping_scale: expected a number"):
+        load_config("start", ["mount.damping_scale=1/0"])
+
+
 def test_unknown_scenario():
     with pytest.raises(ConfigError, match="unknown scenario 'nope'"):
         load_config("nope")
