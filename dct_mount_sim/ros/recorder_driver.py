@@ -11,7 +11,10 @@ bag) but spins it differently:
   on the followed topic, parameter ``follow_topic``, default ``/dct/clutch_command``: a
   lockstep topic stamped every tick). ``sim_clock`` with ``followers: [recorder]`` then never
   lets the simulation run more than ``lead_ticks`` ahead of what is in the bag, so the
-  recorder's keep-last history cannot overflow and the recording is complete.
+  recorder's keep-last history cannot overflow and the recording is complete;
+* with ``use_sim_time`` its clock (the bag's log time) follows the stamps of that topic, tick by
+  tick, instead of ``/clock`` (which sim_clock publishes every ``clock_period_ticks`` ticks): the
+  log time of a message is the newest lockstep time the recorder had seen when it took it.
 
 Timers and services of the node (graph discovery of untyped topics) are served by an executor
 pass every 0.25 s. SIGINT/SIGTERM: drain what has arrived (at most 1 s), close the bag, exit 0.
@@ -58,6 +61,11 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     sent_ns, sent_wall = 0, time.monotonic()
     subs = list(node.subscriptions)
     next_housekeeping = time.monotonic()
+    clock = node.get_clock()
+    from rclpy.time import Time
+
+    def is_time_source(s) -> bool:  # the node's own TimeSource /clock subscription (not raw)
+        return s.topic_name == "/clock" and not s.raw
     while stop.signum is None and node.context.ok():
         now = time.monotonic()
         if now >= next_housekeeping or len(node.subscriptions) != len(subs):
@@ -86,9 +94,14 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                         if taken is None:
                             continue
                         busy = True
-                        _dispatch(s, taken)
                         if s.topic_name == follow and s.raw:
-                            last_ns[0] = max(last_ns[0], cdr.decode_stamp(taken[0]))
+                            ns = cdr.decode_stamp(taken[0])
+                            if ns > last_ns[0]:
+                                last_ns[0] = ns
+                                clock.set_ros_time_override(Time(nanoseconds=ns))
+                        elif is_time_source(s):
+                            continue  # time comes from the followed topic (finer than /clock)
+                        _dispatch(s, taken)
                 now = time.monotonic()
                 if last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S:
                     progress.publish(codec.encode(last_ns[0]))

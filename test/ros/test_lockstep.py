@@ -71,4 +71,10 @@ def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
     info = bag_info(tmp_path / "bag")
     assert info["topics"]["/vehicle/jerk"]["count"] == 1501
     assert info["topics"]["/dct/gear_command"]["count"] == 1501
+    from dct_mount_sim.recording.bag_reader import BagReader
+
+    with BagReader(tmp_path / "bag") as bag:
+        log = [m.log_time_ns for m in bag.messages()]
+    assert all(a <= b for a, b in zip(log, log[1:], strict=False)), "log times go backwards"
+    assert max(log) <= 1_500_000_000
     assert_bit_identical(h.results_dir, dummy_reference(ov))
