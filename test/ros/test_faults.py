@@ -18,7 +18,7 @@ pytestmark = pytest.mark.ros
 
 def test_missing_participant_times_out_naming_it(domain_id):
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=0.2"], record=False,
-              domain_id=domain_id, without=("shift_controller",), timeout_s=3.0)
+              domain_id=domain_id, without=("shift_controller",), timeout_s=5.0)
     rc = wait_or_stop(h, 60)
     assert rc != 0
     assert "shift_controller" in h.error
@@ -148,7 +148,7 @@ def test_launch_cli_bad_scenario_exit_2():
 def test_hung_node_times_out_naming_it(domain_id):
     """A node that stops answering (SIGSTOP): the lockstep times out and the error names it."""
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=False,
-              domain_id=domain_id, rtf=1.0, timeout_s=3.0)
+              domain_id=domain_id, rtf=1.0, timeout_s=5.0)
     victim = next(c for c in h.children if c.name == "mount_vehicle")
     try:
         assert wait_for_clock(domain_id, 0.3), "the run did not start"
