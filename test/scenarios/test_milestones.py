@@ -42,7 +42,8 @@ def test_start_mount_raises_jerk_amplitude(start_runs):
     amp = {}
     for nm, res in start_runs.items():
         amp[nm] = compute_metrics(res.time, res.signals["jerk_m_s3"], cfg.scenario)["launch"]["jerk_amplitude_m_s3"]
-    assert amp[False] > amp[True]
+    # the paper's direction: with the mount the start jerk amplitude is several times the rigid one
+    assert amp[False] > 2.0 * amp[True]
 
 
 def test_shift_completes_by_3_1s():
