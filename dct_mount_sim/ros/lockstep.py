@@ -551,8 +551,9 @@ class SimClock:
                     nxt += self.period
                 target = min(done, paced)
                 nxt_pub = min(self.published_tick + self.period, self.n_ticks)
-                if target < nxt_pub:
+                if paced < nxt_pub:  # wake when the wall schedule allows the next publication
                     deadlines.append(self.t0 + nxt_pub * self.h_ns / NS / self.rtf)
+                # (when behind schedule, progress messages wake the loop: no busy wait)
             if target >= self.n_ticks:
                 self._publish_clock(self.n_ticks, now)
                 self.t_end = now

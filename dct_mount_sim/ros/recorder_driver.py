@@ -31,6 +31,8 @@ from . import topics as T
 from .lockstep import StopRequest
 
 FOLLOW_DEFAULT = "/dct/clutch_command"
+BATCH = 64
+"""Messages taken from one subscription per wake before the others get their turn."""
 PROGRESS_MIN_PERIOD_S = 0.002
 """At most one progress heartbeat per this many wall seconds (plus one at each stop)."""
 
@@ -84,16 +86,15 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
             while stop.signum is None and time.monotonic() < next_housekeeping:
                 ws.wait(100_000_000)
                 ready = set(ws.get_ready_entities("subscription"))
-                busy = True
-                while busy:  # take everything that is there, round-robin over topics
-                    busy = False
-                    for s in subs:
-                        if s.handle.pointer not in ready:
-                            continue
+                # every ready subscription gets up to BATCH messages, then the wait set is
+                # refreshed (returns at once while anything is ready): no topic can starve
+                for s in subs:
+                    if s.handle.pointer not in ready:
+                        continue
+                    for _ in range(BATCH):
                         taken = s.handle.take_message(s.msg_type, s.raw)
                         if taken is None:
-                            continue
-                        busy = True
+                            break
                         if s.topic_name == follow and s.raw:
                             ns = cdr.decode_stamp(taken[0])
                             if ns > last_ns[0]:
