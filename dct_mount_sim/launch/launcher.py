@@ -375,6 +375,7 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
           backend: str = B.DEFAULT_BACKEND, vehicle_config: str = "", h_comm_s: float = 0.0,
           lead_ticks: int = 50, clock_period_ticks: int = 10, human_period_ticks: int = 1,
           loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags", record_pace: bool = True,
+          command_status: bool | None = None,
           python: str | None = None) -> LaunchHandle:
     """Validate, then start the node set; returns a :class:`LaunchHandle` at once.
 
@@ -405,6 +406,9 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
         Start the recorder.
     backend, vehicle_config, h_comm_s, lead_ticks, clock_period_ticks, human_period_ticks, loop
         Node parameters (see ``docs/interfaces.md``).
+    command_status : bool, optional
+        Participants report rejected / stale / wrong-frame inputs on /sim/status (node
+        parameter ``command_status``; None = the node default).
     record_pace : bool
         Run the recorder through :mod:`dct_mount_sim.ros.recorder_driver` and let sim_clock
         keep pace with it (complete recordings); False = plain recorder node, no back-pressure.
@@ -480,6 +484,9 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
     per_node = {u: {"results_dir": str(results_dir), "human_period_ticks": int(human_period_ticks),
                     "human_topics": "always" if record else "auto", "wait_for_recorder": bool(record)}
                 for u in B.UNIT_NAMES if u not in without}
+    if command_status is not None:
+        for u in per_node:
+            per_node[u]["command_status"] = bool(command_status)
     per_node["sim_clock"] = {"rtf": float(rtf), "summary_file": str(run_dir / "sim_clock_summary.json")}
     if without:
         per_node["sim_clock"]["external"] = list(without)

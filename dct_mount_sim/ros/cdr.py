@@ -107,6 +107,12 @@ def decode_stamp(data: bytes) -> int:
     return sec * NS + nsec
 
 
+def decode_frame_id(data: bytes) -> str:
+    """``header.frame_id`` of a serialised Header-first message."""
+    (n,) = _U32.unpack_from(data, 12)
+    return data[16:15 + n].decode()
+
+
 def decode_joint_state(data: bytes):
     """``(stamp ns, names, position, velocity, effort)`` of a serialised JointState.
 

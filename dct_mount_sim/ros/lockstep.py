@@ -178,6 +178,9 @@ class Participant:
             self._results = {s.name: np.empty((self.n_ticks + 1, s.size)) for s in self._out_specs}
         self.steps_done = 0
         self.duplicates = 0
+        """Lockstep messages older than expected (stale stamps), ignored."""
+        self.wrong_frame = 0
+        """Lockstep messages with a non-empty header.frame_id (values used)."""
 
     # messages --------------------------------------------------------------------------------
     def _make_topic_handler(self, i: int):
@@ -197,6 +200,8 @@ class Participant:
             else:
                 try:
                     decoded = cdr.decode_joint_state(data)
+                    if cdr.decode_frame_id(data):
+                        self.wrong_frame += 1  # values used all the same
                 except (ValueError, IndexError, UnicodeDecodeError) as exc:
                     self._fail(f"{self.name}: malformed JointState on {topic} (from {producer}): {exc}")
                     return

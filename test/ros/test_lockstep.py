@@ -65,7 +65,7 @@ def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
 
     ov = ["scenario.duration_s=1.5"]  # 1501 messages per topic: more than the recorder's history
     h = start("dummy", backend=TESTING, overrides=ov, record=True, record_dir=str(tmp_path / "bag"),
-              domain_id=domain_id, keep_run_dir=True, timeout_s=30.0)
+              domain_id=domain_id, keep_run_dir=True, timeout_s=30.0, command_status=True)
     assert wait_or_stop(h, 180) == 0, h.error
     assert h.result["recording_complete"] is True, h.result.get("recording_missing")
     info = bag_info(tmp_path / "bag")
@@ -75,6 +75,13 @@ def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
 
     with BagReader(tmp_path / "bag") as bag:
         log = [m.log_time_ns for m in bag.messages()]
+        commands = {st.name: {kv.key: kv.value for kv in st.values}
+                    for m in bag.messages(topics=["/sim/status"]) for st in m.message.status
+                    if st.name.startswith("commands/")}
+    # command_status: every participant reports once at exit; the testing units reject nothing
+    assert set(commands) == {f"commands/{u}" for u in ("engine", "driveline", "mount_vehicle",
+                                                        "shift_controller", "driver")}
+    assert all(v == {"rejected": "0", "stale_stamps": "0", "wrong_frame": "0"} for v in commands.values())
     assert all(a <= b for a, b in zip(log, log[1:], strict=False)), "log times go backwards"
     assert max(log) <= 1_500_000_000
     assert_bit_identical(h.results_dir, dummy_reference(ov))

@@ -45,6 +45,8 @@ PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
     "results_dir": ("", "write <results_dir>/<unit>.npz (all output ports, every tick) at the end"),
     "human_period_ticks": (1, "publish the human-facing topics every this many ticks"),
     "human_topics": ("auto", "human-facing topics: auto (only while someone subscribes) | always | off"),
+    "command_status": (False, "publish 'commands/<unit>' on /sim/status: rejected inputs (unit count), stale "
+                              "stamps, wrong frame ids (when a count changes, at most every 0.5 s, and at exit)"),
     "wait_for_recorder": (False, "before the initial outputs, wait (up to timeout_s) until every recorded "
                                  "output topic has its subscribers (consumers + recorder)"),
 }
@@ -176,6 +178,55 @@ class ParticipantNode(Node):
         self.h_ns = self.participant.h_ns
         if self.params["wait_for_recorder"]:
             self.participant.start_gate = self._recorder_gate()
+        self._cmd_status = None
+        if self.params["command_status"]:
+            from diagnostic_msgs.msg import DiagnosticArray
+
+            self._cmd_status = self.create_publisher(DiagnosticArray, T.STATUS_TOPIC, T.status_qos())
+            self._cmd_counts = (0, 0, 0)
+            self._cmd_last = 0.0
+            outputs_cb = self.participant.on_outputs
+
+            def with_status(k, out):
+                if outputs_cb is not None:
+                    outputs_cb(k, out)
+                self.report_commands()
+
+            self.participant.on_outputs = with_status
+
+    def command_counts(self) -> tuple[int, int, int]:
+        """(rejected by the unit, stale stamps ignored, wrong frame ids) so far."""
+        p = self.participant
+        return int(p.state.discrete.get("rejected", 0)), int(p.duplicates), int(p.wrong_frame)
+
+    def report_commands(self, final: bool = False) -> None:
+        """Publish ``commands/<unit>`` on /sim/status when a count changed (<= every 0.5 s) or ``final``."""
+        import time
+
+        if self._cmd_status is None:
+            return
+        counts = self.command_counts()
+        now = time.monotonic()
+        if not final and (counts == self._cmd_counts or now - self._cmd_last < 0.5):
+            return
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        self._cmd_counts, self._cmd_last = counts, now
+        st = DiagnosticStatus(name=f"commands/{self.UNIT}", hardware_id="dct_mount_sim")
+        bad = any(counts)
+        st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        st.message = (f"{counts[0]} rejected, {counts[1]} stale stamps, {counts[2]} wrong frame ids"
+                      if bad else "all inputs accepted")
+        st.values = [KeyValue(key="rejected", value=str(counts[0])),
+                     KeyValue(key="stale_stamps", value=str(counts[1])),
+                     KeyValue(key="wrong_frame", value=str(counts[2]))]
+        arr = DiagnosticArray(status=[st])
+        L.set_stamp(arr.header.stamp, self.participant.next_tick * self.h_ns)
+        self._cmd_status.publish(arr)
+        if final:  # let it reach the recorder before the node goes away
+            from rclpy.duration import Duration
+
+            self._cmd_status.wait_for_all_acked(Duration(seconds=0.5))
 
     def _recorder_gate(self):
         """Callable: every human-facing publisher has a subscriber, every command topic its
@@ -230,6 +281,9 @@ def run_main(factories, args=None, what: str = "") -> int:
         agents = [getattr(n, "participant", None) or n.clock for n in nodes]
         loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop)
         code, error = loop.run()
+        for n in nodes:
+            if hasattr(n, "report_commands"):
+                n.report_commands(final=True)
         if error:  # already names the participant / sim_clock
             print(f"error: {error}", file=sys.stderr, flush=True)
         return code
