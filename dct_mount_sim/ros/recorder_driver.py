@@ -68,6 +68,12 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
 
     def is_time_source(s) -> bool:  # the node's own TimeSource /clock subscription (not raw)
         return s.topic_name == "/clock" and not s.raw
+
+    # the clock follows the lockstep stamps only: the TimeSource's /clock subscription would set
+    # it back (to /clock, up to lead_ticks behind) whenever an executor pass ran its callback
+    for s in [s for s in node.subscriptions if is_time_source(s)]:
+        node.destroy_subscription(s)
+    subs = list(node.subscriptions)
     while stop.signum is None and node.context.ok():
         now = time.monotonic()
         if now >= next_housekeeping or len(node.subscriptions) != len(subs):

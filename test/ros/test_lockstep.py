@@ -83,5 +83,12 @@ def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
                                                         "shift_controller", "driver")}
     assert all(v == {"rejected": "0", "stale_stamps": "0", "wrong_frame": "0"} for v in commands.values())
     assert all(a <= b for a, b in zip(log, log[1:], strict=False)), "log times go backwards"
+    with BagReader(tmp_path / "bag") as bag:  # in log-time order, the stamps of a topic increase
+        stamps = [m.message.header.stamp.sec * 10**9 + m.message.header.stamp.nanosec
+                  for m in bag.messages(topics=["/dct/clutch_command"])]
+        jerk = [m.message.header.stamp.sec * 10**9 + m.message.header.stamp.nanosec
+                for m in bag.messages(topics=["/vehicle/jerk"])]
+    assert stamps == list(range(0, 1501 * 10**6, 10**6))
+    assert jerk == sorted(jerk) and len(set(jerk)) == len(jerk)
     assert max(log) <= 1_500_000_000
     assert_bit_identical(h.results_dir, dummy_reference(ov))
