@@ -16,7 +16,7 @@ engine:
       - [120.0, 150.0, 190.0, 230.0, 250.0, 250.0, 240.0, 220.0, 170.0]
     source: "assumption: mean-torque map of a 1.8 L turbo four-cylinder, rows = map_throttle, cols = map_speed_rpm"
   harmonic_orders: {value: [2.0, 4.0, 6.0], source: "paper eq. (1); four-cylinder firing orders"}
-  harmonic_amplitudes: {value: [1.3, 0.4, 0.15], source: "order 2: paper eq. (15) (M_x = T_e (1 + 1.3 sin 2 w t)); orders 4, 6: assumption; relative to mean torque"}
+  harmonic_amplitudes: {value: [1.0, 0.4, 0.15], source: "assumption, relative to mean torque (paper eq. (15) uses 1.3 for order 2 in M_x); docs/model.md"}
   harmonic_phases_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
   reciprocating_mass_kg: {value: 0.55, source: "assumption: piston, pin and rod share per cylinder"}
   crank_radius_m: {value: 0.0435, source: "NOTES.md: 43-44 mm for a 1.8 L four-cylinder"}
