@@ -213,8 +213,12 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from .launch import LaunchError
+    except ImportError:  # pragma: no cover - launcher not installed
+        LaunchError = ConfigError  # noqa: N806
+    try:
         return int(args.func(args) or 0)
-    except (ConfigError, InputError) as exc:
+    except (ConfigError, InputError, LaunchError) as exc:
         print(f"dct-mount-sim: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:

@@ -4,8 +4,8 @@ Expected behaviour for NaN, out-of-range forces, an unknown gear, a wrong frame 
 stamp: the run completes, the value is replaced by a safe one (clamped or ignored, counted), and
 ``/sim/status`` carries a warning. The physics units already clamp and count
 (``dct_mount_sim/cosim/units.py``: ``DrivelineUnit._commands``, ``EngineUnit.step``), and the
-lockstep ignores a repeated stamp; the ROS layer does not report any of it yet, so the status
-checks are strict xfails until it does (the requested change is in the marker's reason).
+lockstep ignores a repeated stamp; each participant reports the counts as ``commands/<unit>`` on
+``/sim/status`` (``command_status`` parameter, on by default).
 """
 
 from __future__ import annotations
@@ -25,15 +25,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.e2e, pytest.mark.slow]
 DURATION_S = 0.3
 HERE = Path(__file__).resolve().parent
 BASE_FORCE = 300.0  # bad_controller.py's normal clutch 1 force
-
-STATUS_CHANGE = (
-    "ROS layer: participants do not report rejected / stale / wrong-frame commands on /sim/status yet. "
-    "Requested: each participant node publishes on /sim/status a DiagnosticStatus named 'commands/<unit>' "
-    "(level WARN once any count > 0) with values 'rejected' (the unit's state.discrete['rejected']), "
-    "'stale_stamps' (Participant.duplicates: stamps older than expected, ignored) and 'wrong_frame' "
-    "(lockstep messages with header.frame_id != '', values used), when a count changes (at most every "
-    "0.5 s wall) and once before exiting")
-
 
 @pytest.fixture(scope="module")
 def bad_run(tmp_path_factory):
@@ -108,7 +99,6 @@ def test_driveline_applies_safe_fallbacks(bad_run):
     assert all(math.isfinite(v) for v in bad_run["results"]["engine"]["engine_state"][:, 1])  # throttle NaN -> 0
 
 
-@pytest.mark.xfail(strict=True, reason=STATUS_CHANGE)
 def test_status_warns_about_rejected_commands(bad_run):
     dl = [(lvl, v) for lvl, v in _statuses(bad_run, "driveline") if "rejected" in v]
     assert dl, "no /sim/status entry for the driveline's rejected commands"
@@ -119,7 +109,6 @@ def test_status_warns_about_rejected_commands(bad_run):
     assert eng and eng[-1][0] == 1 and int(eng[-1][1]["rejected"]) >= 1  # throttle NaN
 
 
-@pytest.mark.xfail(strict=True, reason=STATUS_CHANGE)
 def test_status_warns_about_stale_stamps_and_wrong_frame(bad_run):
     dl = [(lvl, v) for lvl, v in _statuses(bad_run, "driveline") if "stale_stamps" in v]
     assert dl, "no /sim/status entry for the driveline's stale stamps / wrong frames"

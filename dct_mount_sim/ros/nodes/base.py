@@ -45,7 +45,7 @@ PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
     "results_dir": ("", "write <results_dir>/<unit>.npz (all output ports, every tick) at the end"),
     "human_period_ticks": (1, "publish the human-facing topics every this many ticks"),
     "human_topics": ("auto", "human-facing topics: auto (only while someone subscribes) | always | off"),
-    "command_status": (False, "publish 'commands/<unit>' on /sim/status: rejected inputs (unit count), stale "
+    "command_status": (True, "publish 'commands/<unit>' on /sim/status: rejected inputs (unit count), stale "
                               "stamps, wrong frame ids (when a count changes, at most every 0.5 s, and at exit)"),
     "wait_for_recorder": (False, "before the initial outputs, wait (up to timeout_s) until every recorded "
                                  "output topic has its subscribers (consumers + recorder)"),
