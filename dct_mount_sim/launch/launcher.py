@@ -56,6 +56,9 @@ STOP_GRACE_S = 2.0
 RECORDER_GRACE_S = 2.5
 """Wall seconds the recorder gets after SIGINT (after the nodes are gone) before SIGKILL."""
 DRAIN_S = 0.3
+# after sim_clock reported the end of the run, a node that has not exited within this many wall
+# seconds is stopped (SIGTERM, then SIGKILL): its work is done, it must not hold the launcher
+EXIT_GRACE_S = 5.0
 """Pause between the end of the run and stopping the recorder (lets it take the last messages)."""
 
 _CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
@@ -140,6 +143,8 @@ class LaunchHandle:
     _stop_signal: int | None = None
     _next_cpu_sample: float = 0.0
     _finishing: bool = False
+    _clock_done_at: float | None = None
+    _stuck_after_end: list = field(default_factory=list)
 
     # ------------------------------------------------------------------------------------------
     def request_stop(self, signum: int = signal.SIGINT) -> None:
@@ -176,7 +181,24 @@ class LaunchHandle:
                 self._shutdown()
                 self.returncode = EXIT_NODE_FAILED
                 return self.returncode
-        if all(c.proc.poll() == 0 for c in nodes):
+        clock = [c for c in nodes if c.name == "sim_clock"]
+        if clock and clock[0].proc.poll() == 0:
+            if self._clock_done_at is None:
+                self._clock_done_at = now
+            elif now - self._clock_done_at > EXIT_GRACE_S:
+                stuck = [c for c in nodes if c.proc.poll() is None]
+                for c in stuck:
+                    print(f"launch: warning: node '{c.name}' had not exited {EXIT_GRACE_S:g} s after the end "
+                          "of the run; stopping it", file=sys.stderr, flush=True)
+                    _signal(c.proc, signal.SIGTERM)
+                _wait_all([c.proc for c in stuck], 2.0)
+                for c in stuck:
+                    if c.proc.poll() is None:
+                        c.proc.kill()
+                _wait_all([c.proc for c in stuck], 2.0)
+                self._stuck_after_end = [c.name for c in stuck]
+        if all(c.proc.poll() == 0 for c in nodes) or (
+                self._stuck_after_end and all(c.proc.poll() is not None for c in nodes)):
             time.sleep(DRAIN_S)
             rec_ok = self._stop_recorder()
             self.returncode = 0 if rec_ok else EXIT_NODE_FAILED
