@@ -42,7 +42,7 @@ from numba import njit
 from ..params import Config
 from .clutch import friction_radius, slip_torque, static_capacity
 from .dmf import dmf_spring_torque
-from .gears import G_A0, G_C, G_ENGAGED, G_GAMMA, G_KMEAN, G_R1, G_R2, G_Z, build_gear_table, mesh_stiffness
+from .gears import G_ENGAGED, G_R1, G_R2, build_gear_table, mesh_force
 
 N_ROTORS = 15
 ROTOR_NAMES = (
@@ -53,6 +53,13 @@ ROTOR_NAMES = (
 ROTOR_SIGN = np.array([1, 1, 1, 1, 1, 1, -1, -1, 1, 1, -1, -1, 1, 1, 1], dtype=np.float64)
 DRUM, DISC1, DISC2, PINION1, COUNTER1, FDP1, PINION2, COUNTER2, FDP2, RING, HUB = 3, 4, 8, 5, 6, 7, 9, 10, 11, 12, 14
 DISC = (DISC1, DISC2)
+# shaft springs (rotor i, rotor j), in the order of ``DrivelineData.springs``; the kernels'
+# unrolled torque sum (:func:`chain_torques`) assumes exactly this list
+SPRING_PAIRS = ((0, 1), (2, 3), (4, 5), (6, 7), (8, 9), (10, 11), (12, 13), (13, 14))
+# gear meshes (driving rotor, driven rotor) in the rows of :func:`active_meshes`
+MESH_PAIRS = ((PINION1, COUNTER1), (PINION2, COUNTER2), (FDP1, RING), (FDP2, RING))
+MESH_I = tuple(p[0] for p in MESH_PAIRS)
+MESH_J = tuple(p[1] for p in MESH_PAIRS)
 PINION = (PINION1, PINION2)
 COUNTER = (COUNTER1, COUNTER2)
 
@@ -77,9 +84,9 @@ class DrivelineData:
             d.inertia_input_gear2_kg_m2, d.inertia_countershaft2_kg_m2, d.inertia_fd_pinion2_kg_m2,
             d.inertia_ring_gear_kg_m2, d.inertia_differential_kg_m2, d.inertia_hub_kg_m2,
         ])
-        pairs = ((0, 1, d.k1_n_m_per_rad), (2, 3, d.k3_n_m_per_rad), (4, 5, d.k4_n_m_per_rad),
-                 (6, 7, d.k6_n_m_per_rad), (8, 9, d.k5_n_m_per_rad), (10, 11, d.k7_n_m_per_rad),
-                 (12, 13, d.k8_n_m_per_rad), (13, 14, d.k9_n_m_per_rad))
+        ks = (d.k1_n_m_per_rad, d.k3_n_m_per_rad, d.k4_n_m_per_rad, d.k6_n_m_per_rad, d.k5_n_m_per_rad,
+              d.k7_n_m_per_rad, d.k8_n_m_per_rad, d.k9_n_m_per_rad)
+        pairs = tuple((i, j, k) for (i, j), k in zip(SPRING_PAIRS, ks, strict=True))
         self.springs = np.zeros((len(pairs), 4))
         for n, (i, j, k) in enumerate(pairs):
             ieq = self.inertia[i] * self.inertia[j] / (self.inertia[i] + self.inertia[j])
@@ -102,17 +109,130 @@ class DrivelineData:
         self.sign = ROTOR_SIGN.copy()
 
 
+# --- hot-path cores -------------------------------------------------------------------------
+# Scalar-in / tuple-out functions: the solver kernels call them at every stage without array
+# views or temporaries (numba would reference-count each view, which used to cost more than
+# the physics). The array-based functions further down wrap them with the original API.
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def _mesh(i, j, row, th, om, tau):
-    if row[G_ENGAGED] == 0.0:
-        return 0.0
-    r1 = row[G_R1]
-    r2 = row[G_R2]
-    k = mesh_stiffness(th[i], row[G_Z], row[G_KMEAN], row[G_GAMMA], row[G_A0:])
-    f = k * (r1 * th[i] - r2 * th[j]) + row[G_C] * (r1 * om[i] - r2 * om[j])
-    tau[i] -= r1 * f
-    tau[j] += r2 * f
-    return f
+def active_meshes(gt, fd, slot1, slot2, mt):
+    """Copy the rows of the four meshes in use into ``mt`` (4, G_A0 + L): gear mesh of the odd
+    shaft (slot ``slot1``), of the even shaft (``slot2``), final drive 1, final drive 2."""
+    for c in range(mt.shape[1]):
+        mt[0, c] = gt[0, slot1, c]
+        mt[1, c] = gt[1, slot2, c]
+        mt[2, c] = fd[0, c]
+        mt[3, c] = fd[1, c]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def chain_torques(th, io, om, vo, t_engine, th_w, om_w, dp, springs, st_a, st_k, mt, tau):
+    """Every torque on the rotors except the clutch torques [N m] into ``tau`` (15,).
+
+    Angles are ``th[io:io + 15]``, speeds ``om[vo:vo + 15]`` (both may be the same array);
+    ``mt`` the active mesh rows (:func:`active_meshes`). Returns the half-shaft torque (hub ->
+    wheel, positive when driving).
+    """
+    th0, th1, th2, th3, th4 = th[io], th[io + 1], th[io + 2], th[io + 3], th[io + 4]
+    th5, th6, th7, th8, th9 = th[io + 5], th[io + 6], th[io + 7], th[io + 8], th[io + 9]
+    th10, th11, th12, th13, th14 = th[io + 10], th[io + 11], th[io + 12], th[io + 13], th[io + 14]
+    om0, om1, om2, om3, om4 = om[vo], om[vo + 1], om[vo + 2], om[vo + 3], om[vo + 4]
+    om5, om6, om7, om8, om9 = om[vo + 5], om[vo + 6], om[vo + 7], om[vo + 8], om[vo + 9]
+    om10, om11, om12, om13, om14 = om[vo + 10], om[vo + 11], om[vo + 12], om[vo + 13], om[vo + 14]
+    # shaft springs of SPRING_PAIRS (torque from rotor i to rotor j)
+    s0 = springs[0, 2] * (th0 - th1) + springs[0, 3] * (om0 - om1)
+    s1 = springs[1, 2] * (th2 - th3) + springs[1, 3] * (om2 - om3)
+    s2 = springs[2, 2] * (th4 - th5) + springs[2, 3] * (om4 - om5)
+    s3 = springs[3, 2] * (th6 - th7) + springs[3, 3] * (om6 - om7)
+    s4 = springs[4, 2] * (th8 - th9) + springs[4, 3] * (om8 - om9)
+    s5 = springs[5, 2] * (th10 - th11) + springs[5, 3] * (om10 - om11)
+    s6 = springs[6, 2] * (th12 - th13) + springs[6, 3] * (om12 - om13)
+    s7 = springs[7, 2] * (th13 - th14) + springs[7, 3] * (om13 - om14)
+    td = dmf_spring_torque(th1 - th2, st_a, st_k) + dp[D_DMF_C] * (om1 - om2)
+    t_hs = dp[D_K10] * (th14 - th_w) + dp[D_C10] * (om14 - om_w)
+    tau[0] = t_engine - s0
+    tau[1] = s0 - td
+    tau[2] = td - s1
+    tau[3] = s1
+    tau[4] = -s2
+    tau[5] = s2
+    tau[6] = -s3
+    tau[7] = s3
+    tau[8] = -s4
+    tau[9] = s4
+    tau[10] = -s5
+    tau[11] = s5
+    tau[12] = -s6
+    tau[13] = s6 - s7
+    tau[14] = s7 - t_hs
+    # meshes of MESH_PAIRS (driving rotor i, driven rotor j; row m of mt)
+    for m in range(4):
+        i = MESH_I[m]
+        j = MESH_J[m]
+        f = mesh_force(mt, m, th[io + i], th[io + j], om[vo + i], om[vo + j])
+        tau[i] -= mt[m, G_R1] * f
+        tau[j] += mt[m, G_R2] * f
+    return t_hs
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def clutch_torques_s(om3, om4, om8, tau3, tau4, tau8, fn1, fn2, lock1, lock2, dir1, dir2, inertia, dp):
+    """Clutch torques (drum -> disc) [N m] (eqs. (4), (6)) from the drum / disc speeds, the
+    torques on drum and discs without the clutches, the normal forces and the modes."""
+    idr = inertia[3]
+    i1 = inertia[4]
+    i2 = inertia[8]
+    nsurf = dp[D_CL_N]
+    rad = dp[D_CL_R]
+    t1 = 0.0
+    t2 = 0.0
+    for c in range(2):  # slipping clutches: friction torque
+        if not (lock1 if c == 0 else lock2):
+            t = slip_torque(om3 - (om4 if c == 0 else om8), dir1 if c == 0 else dir2, fn1 if c == 0 else fn2, nsurf,
+                            rad, dp[D_MU_S], dp[D_MU_K], dp[D_STRIBECK], dp[D_LOCK_TOL])
+            if c == 0:
+                t1 = t
+            else:
+                t2 = t
+    if lock1 and lock2:
+        a11 = 1.0 / idr + 1.0 / i1
+        a12 = 1.0 / idr
+        a22 = 1.0 / idr + 1.0 / i2
+        b1 = tau3 / idr - tau4 / i1
+        b2 = tau3 / idr - tau8 / i2
+        det = a11 * a22 - a12 * a12
+        t1 = (b1 * a22 - a12 * b2) / det
+        t2 = (a11 * b2 - a12 * b1) / det
+    elif lock1:
+        t1 = (i1 * (tau3 - t2) - idr * tau4) / (idr + i1)
+    elif lock2:
+        t2 = (i2 * (tau3 - t1) - idr * tau8) / (idr + i2)
+    return t1, t2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def chain_dynamics(th, io, om, vo, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, sign,
+                   mt, tau):
+    """Torsional chain with the clutches (see :func:`driveline_accel`): ``tau`` (15,) receives the
+    net rotor torques (the accelerations are ``tau[n] / inertia[n]``).
+
+    Returns ``(t_hs, m_h, t_c1, t_c2)``.
+    """
+    t_hs = chain_torques(th, io, om, vo, t_engine, th_w, om_w, dp, springs, st_a, st_k, mt, tau)
+    t1, t2 = clutch_torques_s(om[vo + 3], om[vo + 4], om[vo + 8], tau[3], tau[4], tau[8], fn1, fn2,
+                              mode[M_LOCK1] > 0.5, mode[M_LOCK2] > 0.5, mode[M_DIR1], mode[M_DIR2], inertia, dp)
+    tau[3] -= t1 + t2
+    tau[4] += t1
+    tau[8] += t2
+    dh = 0.0
+    for n in range(N_ROTORS):
+        dh += sign[n] * tau[n]
+    # locked clutches: drum and disc share one acceleration (already equal by construction)
+    return t_hs, -dh - t_hs, t1, t2
+
+
+# --- array API (tests, initialisation, the rare clutch-mode update) ---------------------------
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -121,65 +241,23 @@ def rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a,
 
     Returns the half-shaft torque [N m] (hub -> wheel, positive when driving).
     """
-    for n in range(N_ROTORS):
-        tau[n] = 0.0
-    tau[0] += t_engine
-    for n in range(springs.shape[0]):
-        i = int(springs[n, 0])
-        j = int(springs[n, 1])
-        t = springs[n, 2] * (th[i] - th[j]) + springs[n, 3] * (om[i] - om[j])
-        tau[i] -= t
-        tau[j] += t
-    t = dmf_spring_torque(th[1] - th[2], st_a, st_k) + dp[D_DMF_C] * (om[1] - om[2])
-    tau[1] -= t
-    tau[2] += t
-    _mesh(5, 6, gt[0, slot1], th, om, tau)
-    _mesh(9, 10, gt[1, slot2], th, om, tau)
-    _mesh(7, 12, fd[0], th, om, tau)
-    _mesh(11, 12, fd[1], th, om, tau)
-    t_hs = dp[D_K10] * (th[14] - th_w) + dp[D_C10] * (om[14] - om_w)
-    tau[14] -= t_hs
-    return t_hs
+    mt = np.empty((4, gt.shape[2]))
+    active_meshes(gt, fd, slot1, slot2, mt)
+    return chain_torques(th, 0, om, 0, t_engine, th_w, om_w, dp, springs, st_a, st_k, mt, tau)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def clutch_torques(om, tau, fn1, fn2, mode, inertia, dp):
     """Clutch torques (drum -> disc) [N m] for the current modes (eqs. (4), (6))."""
-    idr = inertia[3]
-    i1 = inertia[4]
-    i2 = inertia[8]
-    nsurf = dp[D_CL_N]
-    rad = dp[D_CL_R]
-    l1 = mode[M_LOCK1] > 0.5
-    l2 = mode[M_LOCK2] > 0.5
-    t1 = 0.0
-    t2 = 0.0
-    if not l1:
-        t1 = slip_torque(om[3] - om[4], mode[M_DIR1], fn1, nsurf, rad, dp[D_MU_S], dp[D_MU_K],
-                         dp[D_STRIBECK], dp[D_LOCK_TOL])
-    if not l2:
-        t2 = slip_torque(om[3] - om[8], mode[M_DIR2], fn2, nsurf, rad, dp[D_MU_S], dp[D_MU_K],
-                         dp[D_STRIBECK], dp[D_LOCK_TOL])
-    if l1 and l2:
-        a11 = 1.0 / idr + 1.0 / i1
-        a12 = 1.0 / idr
-        a22 = 1.0 / idr + 1.0 / i2
-        b1 = tau[3] / idr - tau[4] / i1
-        b2 = tau[3] / idr - tau[8] / i2
-        det = a11 * a22 - a12 * a12
-        t1 = (b1 * a22 - a12 * b2) / det
-        t2 = (a11 * b2 - a12 * b1) / det
-    elif l1:
-        t1 = (i1 * (tau[3] - t2) - idr * tau[4]) / (idr + i1)
-    elif l2:
-        t2 = (i2 * (tau[3] - t1) - idr * tau[8]) / (idr + i2)
-    return t1, t2
+    return clutch_torques_s(om[3], om[4], om[8], tau[3], tau[4], tau[8], fn1, fn2, mode[M_LOCK1] > 0.5,
+                            mode[M_LOCK2] > 0.5, mode[M_DIR1], mode[M_DIR2], inertia, dp)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def driveline_accel(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mode,
                     dp, springs, st_a, st_k, inertia, sign, gt, fd, tau, alpha):
-    """Rotor accelerations ``alpha`` (15,) [rad/s^2] and the port quantities.
+    """Rotor accelerations ``alpha`` (15,) [rad/s^2] and the port quantities; ``tau`` (15,)
+    receives the net rotor torques.
 
     Returns
     -------
@@ -190,17 +268,13 @@ def driveline_accel(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mode,
     t_c1, t_c2 : float
         Clutch torques [N m].
     """
-    t_hs = rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a, st_k, gt, fd, tau)
-    t1, t2 = clutch_torques(om, tau, fn1, fn2, mode, inertia, dp)
-    tau[3] -= t1 + t2
-    tau[4] += t1
-    tau[8] += t2
-    dh = 0.0
+    mt = np.empty((4, gt.shape[2]))
+    active_meshes(gt, fd, slot1, slot2, mt)
+    t_hs, m_h, t1, t2 = chain_dynamics(th, 0, om, 0, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k,
+                                       inertia, sign, mt, tau)
     for n in range(N_ROTORS):
         alpha[n] = tau[n] / inertia[n]
-        dh += sign[n] * tau[n]
-    # locked clutches: drum and disc share one acceleration (already equal by construction)
-    return t_hs, -dh - t_hs, t1, t2
+    return t_hs, m_h, t1, t2
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -214,7 +288,16 @@ def update_clutch_modes(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mo
     * locked -> slipping when the needed torque exceeds the static capacity; the friction
       direction is that of the needed torque, so the transmitted torque is continuous.
     """
-    rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a, st_k, gt, fd, tau)
+    mt = np.empty((4, gt.shape[2]))
+    active_meshes(gt, fd, slot1, slot2, mt)
+    update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
+    """:func:`update_clutch_modes` with the active mesh rows ``mt`` (:func:`active_meshes`) given
+    (allocates nothing). ``tau`` (15,) receives the rotor torques without the clutches."""
+    chain_torques(th, 0, om, 0, t_engine, th_w, om_w, dp, springs, st_a, st_k, mt, tau)
     fns = (fn1, fn2)
     for c in range(2):
         disc = 4 if c == 0 else 8
@@ -223,35 +306,34 @@ def update_clutch_modes(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mo
         ps = M_SLIP1 + c
         cap = static_capacity(fns[c], dp[D_CL_N], dp[D_CL_R], dp[D_MU_S])
         slip = om[3] - om[disc]
-        if mode[lk] > 0.5:
+        was_locked = mode[lk] > 0.5
+        crossed = slip * mode[ps] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]
+        if was_locked or (cap > 0.0 and crossed):
+            # locked: may it stay so?  slipping with the slip crossing zero: may it lock?
+            mode[lk] = 1.0
             t1, t2 = clutch_torques(om, tau, fn1, fn2, mode, inertia, dp)
             tc = t1 if c == 0 else t2
-            if abs(tc) > cap * (1.0 + 1e-12):
-                mode[lk] = 0.0
-                mode[dr] = 1.0 if tc >= 0.0 else -1.0
-        else:
-            crossed = slip * mode[ps] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]
-            if cap > 0.0 and crossed:
-                mode[lk] = 1.0
-                t1, t2 = clutch_torques(om, tau, fn1, fn2, mode, inertia, dp)
-                tc = t1 if c == 0 else t2
-                if abs(tc) <= cap:
-                    other = 8 if c == 0 else 4
-                    other_locked = mode[M_LOCK1 + 1 - c] > 0.5
-                    h = inertia[3] * om[3] + inertia[disc] * om[disc]
-                    itot = inertia[3] + inertia[disc]
-                    if other_locked:
-                        h += inertia[other] * om[other]
-                        itot += inertia[other]
-                    w = h / itot
-                    om[3] = w
-                    om[disc] = w
-                    if other_locked:
-                        om[other] = w
-                else:
+            if was_locked:
+                if abs(tc) > cap * (1.0 + 1e-12):
                     mode[lk] = 0.0
-            if mode[lk] < 0.5 and abs(slip) > dp[D_LOCK_TOL]:
-                mode[dr] = 1.0 if slip > 0.0 else -1.0
+                    mode[dr] = 1.0 if tc >= 0.0 else -1.0
+            elif abs(tc) <= cap:
+                other = 8 if c == 0 else 4
+                other_locked = mode[M_LOCK1 + 1 - c] > 0.5
+                h = inertia[3] * om[3] + inertia[disc] * om[disc]
+                itot = inertia[3] + inertia[disc]
+                if other_locked:
+                    h += inertia[other] * om[other]
+                    itot += inertia[other]
+                w = h / itot
+                om[3] = w
+                om[disc] = w
+                if other_locked:
+                    om[other] = w
+            else:
+                mode[lk] = 0.0
+        if not was_locked and mode[lk] < 0.5 and abs(slip) > dp[D_LOCK_TOL]:
+            mode[dr] = 1.0 if slip > 0.0 else -1.0
         mode[ps] = om[3] - om[disc]
 
 

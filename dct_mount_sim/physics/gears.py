@@ -57,6 +57,25 @@ def mesh_stiffness(theta1, z1, kmean, gamma, coeffs):
     return k
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def mesh_force(rows, m, th1, th2, om1, om2):
+    """Mesh force [N] of row ``m`` of ``rows`` between driving gear (angle th1, speed om1) and
+    driven gear (th2, om2): ``k(th1) (r1 th1 - r2 th2) + c (r1 om1 - r2 om2)`` with ``k`` of
+    eq. (9) (:func:`mesh_stiffness`); 0 when not engaged."""
+    if rows[m, G_ENGAGED] == 0.0:
+        return 0.0
+    r1 = rows[m, G_R1]
+    r2 = rows[m, G_R2]
+    c1 = np.cos(rows[m, G_Z] * th1 + rows[m, G_GAMMA])
+    k = rows[m, G_KMEAN]
+    c_prev = 1.0
+    c_cur = c1
+    for l in range(rows.shape[1] - G_A0):
+        k += rows[m, G_A0 + l] * c_cur
+        c_prev, c_cur = c_cur, 2.0 * c1 * c_cur - c_prev
+    return k * (r1 * th1 - r2 * th2) + rows[m, G_C] * (r1 * om1 - r2 * om2)
+
+
 def gear_slot(path: int, gear: int) -> int:
     """Table slot of ``gear`` on ``path`` (0 odd, 1 even); ValueError if not on that shaft."""
     table = ODD_GEARS if path == 0 else EVEN_GEARS

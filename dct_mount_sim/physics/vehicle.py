@@ -83,35 +83,108 @@ def external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def mount_vehicle_deriv(xm, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dxm):
-    """Derivative ``dxm`` (14,) of the mount/body states; returns the body acceleration [m/s^2]."""
-    v = xm[13]
+def mount_vehicle_accel(x, o, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dx, do):
+    """Derivative ``dx[do:do + 14]`` of the mount/body states ``x[o:o + 14]`` (the solver
+    kernels' form of :func:`mount_vehicle_deriv`, no array views); returns the body
+    acceleration [m/s^2]. ``w`` (6,) is scratch."""
+    v = x[o + 13]
     f_load, _ = road_load(v, vp)
-    dxm[12] = v
+    dx[do + 12] = v
     if vp[V_RIGID] > 0.5:
         a_v = (t_hs / vp[V_RW] - f_load) / (vp[V_MBODY] + vp[V_MPT])
         for k in range(12):
-            dxm[k] = 0.0
-        dxm[13] = a_v
+            dx[do + k] = 0.0
+        dx[do + 13] = a_v
         return a_v
     external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w)
     for r in range(6):
         s = 0.0
         for c in range(6):
-            s -= kk[r, c] * xm[c] + cc[r, c] * xm[6 + c]
+            s -= kk[r, c] * x[o + c] + cc[r, c] * x[o + 6 + c]
         w[r] += s
     # w now holds W_mount + W_ext; w[0] - f_shake_x is the mount force on the powertrain in x
     f_mount_x = w[0] - f_shake * e_cyl[0]
     a_v = (t_hs / vp[V_RW] - f_load - f_mount_x) / vp[V_MBODY]
     for r in range(6):
-        dxm[r] = xm[6 + r]
+        dx[do + r] = x[o + 6 + r]
         s = 0.0
         for c in range(6):
             s += minv[r, c] * w[c]
-        dxm[6 + r] = s
-    dxm[6] -= a_v
-    dxm[13] = a_v
+        dx[do + 6 + r] = s
+    dx[do + 6] -= a_v
+    dx[do + 13] = a_v
     return a_v
+
+
+N_MM_COLS = 14  # columns of the precomputed mount matrix (mount_precompute)
+
+
+@njit(cache=True, error_model="numpy")
+def mount_precompute(minv, kk, cc, e_crank, e_cyl, arm, mm):
+    """Fill ``mm`` (7, 14) for :func:`mount_vehicle_fast`: rows 0-5 hold
+    ``[M^-1 K | M^-1 C | M^-1 u_shake | M^-1 u_housing]`` (``u_*`` the wrench of a unit shaking
+    force and of a unit housing moment, see :func:`external_wrench`), row 6 the x rows of K and
+    C (the mount force on the powertrain in x)."""
+    us = np.empty(6)
+    uh = np.zeros(6)
+    external_wrench(0.0, 1.0, e_crank, e_cyl, arm, us)
+    external_wrench(1.0, 0.0, e_crank, e_cyl, arm, uh)
+    for r in range(6):
+        for c in range(6):
+            a = 0.0
+            b = 0.0
+            for j in range(6):
+                a += minv[r, j] * kk[j, c]
+                b += minv[r, j] * cc[j, c]
+            mm[r, c] = a
+            mm[r, 6 + c] = b
+        a = 0.0
+        b = 0.0
+        for j in range(6):
+            a += minv[r, j] * us[j]
+            b += minv[r, j] * uh[j]
+        mm[r, 12] = a
+        mm[r, 13] = b
+    for c in range(6):
+        mm[6, c] = kk[0, c]
+        mm[6, 6 + c] = cc[0, c]
+    mm[6, 12] = 0.0
+    mm[6, 13] = 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def mount_vehicle_fast(x, o, t_hs, m_h, f_shake, vp, mm, dx, do):
+    """:func:`mount_vehicle_deriv` with the matrices premultiplied by ``M^-1``
+    (:func:`mount_precompute`; equal to round-off): states ``x[o:o + 14]``, derivative into
+    ``dx[do:do + 14]``; returns the body acceleration [m/s^2]."""
+    v = x[o + 13]
+    f_load, _ = road_load(v, vp)
+    dx[do + 12] = v
+    if vp[V_RIGID] > 0.5:
+        a_v = (t_hs / vp[V_RW] - f_load) / (vp[V_MBODY] + vp[V_MPT])
+        for k in range(12):
+            dx[do + k] = 0.0
+        dx[do + 13] = a_v
+        return a_v
+    f_mount_x = 0.0  # mount force on the powertrain in x: -(K q + C dq/dt)_x
+    for c in range(12):
+        f_mount_x -= mm[6, c] * x[o + c]
+    a_v = (t_hs / vp[V_RW] - f_load - f_mount_x) / vp[V_MBODY]
+    for r in range(6):
+        dx[do + r] = x[o + 6 + r]
+        s = f_shake * mm[r, 12] + m_h * mm[r, 13]
+        for c in range(12):
+            s -= mm[r, c] * x[o + c]
+        dx[do + 6 + r] = s
+    dx[do + 6] -= a_v
+    dx[do + 13] = a_v
+    return a_v
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def mount_vehicle_deriv(xm, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dxm):
+    """Derivative ``dxm`` (14,) of the mount/body states; returns the body acceleration [m/s^2]."""
+    return mount_vehicle_accel(xm, 0, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dxm, 0)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -126,24 +199,55 @@ def body_jerk(xm, dxm, a_v, t_hs_dot, vp, kk, cc):
     return (t_hs_dot / vp[V_RW] - df * a_v - dfm) / vp[V_MBODY]
 
 
+@njit(cache=True, error_model="numpy")
+def _mount_forces(xm, a_v, m_h, f_shake, vp, mass, kinv, point_stiffness, point_damping, positions, e_crank, e_cyl,
+                  arm, forces, total):
+    q = np.empty(6)
+    qd = np.zeros(6)
+    if vp[V_RIGID] > 0.5:
+        w = np.zeros(6)
+        external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w)
+        for r in range(6):
+            w[r] = mass[r, 0] * a_v - w[r]  # wrench the body must put on the powertrain
+        for r in range(6):
+            s = 0.0
+            for c in range(6):
+                s += kinv[r, c] * w[c]
+            q[r] = -s
+    else:
+        for r in range(6):
+            q[r] = xm[r]
+            qd[r] = xm[6 + r]
+    for k in range(6):
+        total[k] = 0.0
+    for i in range(3):
+        for a in range(3):
+            s = 0.0
+            for c in range(6):
+                s += point_stiffness[i, a, c] * q[c]
+            d = 0.0
+            for c in range(6):
+                d += point_damping[i, a, c] * qd[c]
+            forces[i, a] = s + d
+        p = positions[i]
+        f = forces[i]
+        total[0] += f[0]
+        total[1] += f[1]
+        total[2] += f[2]
+        total[3] += p[1] * f[2] - p[2] * f[1]
+        total[4] += p[2] * f[0] - p[0] * f[2]
+        total[5] += p[0] * f[1] - p[1] * f[0]
+
+
 def mount_forces(xm, a_v, m_h, f_shake, data: MountVehicleData):
     """Force of each mount on the body (3, 3) [N] and the total wrench on the body (6,).
 
     In the rigid variant the holding wrench is distributed over the mounts quasi-statically
     (as if the mounts deflected by ``K^-1`` of it).
     """
-    if data.vp[V_RIGID] > 0.5:
-        w = np.zeros(6)
-        external_wrench(m_h, f_shake, data.e_crank, data.e_cyl, data.arm, w)
-        need = data.mass[:, 0] * a_v - w  # wrench the body must put on the powertrain
-        q = -data.kinv @ need
-        qd = np.zeros(6)
-    else:
-        q = xm[:6]
-        qd = xm[6:12]
-    forces = np.einsum("mij,j->mi", data.point_stiffness, q) + np.einsum("mij,j->mi", data.point_damping, qd)
-    total = np.zeros(6)
-    for i in range(3):
-        total[:3] += forces[i]
-        total[3:] += np.cross(data.positions[i], forces[i])
+    forces = np.empty((3, 3))
+    total = np.empty(6)
+    _mount_forces(np.ascontiguousarray(xm, dtype=np.float64), float(a_v), float(m_h), float(f_shake), data.vp,
+                  data.mass, data.kinv, data.point_stiffness, data.point_damping, data.positions, data.e_crank,
+                  data.e_cyl, data.arm, forces, total)
     return forces, total

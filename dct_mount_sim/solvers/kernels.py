@@ -3,6 +3,20 @@
 Wiring lives here (which subsystem output feeds which input); the subsystem dynamics live in
 :mod:`dct_mount_sim.physics`; the step loop (controller, commands, outputs) in
 :mod:`dct_mount_sim.solvers.monolithic` and :mod:`dct_mount_sim.cosim.units`.
+
+Structure (docs/solver.md, "Solver step and speed"):
+
+* The public kernels (``advance_monolithic``, ``advance_driveline``, ``advance_mount``,
+  ``full_rhs``, ``driveline_rhs``) keep their signatures. They allocate the scratch arrays
+  and set up what is constant over a window (active mesh rows, reciprocal inertias, folded
+  engine harmonics, mount matrices premultiplied by ``M^-1``), then call a window loop
+  compiled with ``_nrt=False``: no allocation and, above all, no reference counting inside
+  (numba reference-counts every array view and every array argument of an inlined helper,
+  which used to cost more than the physics).
+* A window loop inlines its stage right-hand side once, in a loop over the four RK4 stages
+  whose trip count is an argument (so LLVM keeps a single copy). Everything rare (clutch
+  events, outputs at the window end) calls separately compiled functions instead: inlining
+  is what makes numba compile slowly.
 """
 
 from __future__ import annotations
@@ -21,137 +35,58 @@ from ..physics.driveline import (
     M_DIR1,
     M_LOCK1,
     M_SLIP1,
-    driveline_accel,
+    active_meshes,
+    chain_dynamics,
     update_clutch_modes,
+    update_clutch_modes_mt,
 )
-from ..physics.engine import engine_torque, shaking_force
-from ..physics.vehicle import V_RW, body_jerk, mount_vehicle_deriv
+from ..physics.engine import MAX_FOLDED_ORDER, _bracket, engine_torque_and_shake, fold_harmonics
+from ..physics.vehicle import N_MM_COLS, V_RW, body_jerk, mount_precompute, mount_vehicle_fast
 
 NX = 44  # 15 angles, 15 speeds, 14 mount/body states
+N_DL = 30  # driveline states (angles, speeds)
+N_MV = 14  # mount / body states
+N_STAGES = 4  # RK4
 
 
-@njit(cache=True, error_model="numpy")
-def full_rhs(x, throttle, fn1, fn2, slot1, slot2, mode,
-             ep, mthr, mspd, mtq,
-             dp, springs, st_a, st_k, inertia, sign, gt, fd,
-             vp, minv, kk, cc, e_crank, e_cyl, arm,
-             tau, w, dx, out):
-    """Monolithic derivative ``dx`` (44,). ``out`` gets
-    (a_v, t_hs, m_h, t_c1, t_c2, t_e, f_shake, alpha_hub)."""
-    th = x[0:15]
-    om = x[15:30]
-    xm = x[30:44]
-    t_e = engine_torque(th[0], om[0], throttle, ep, mthr, mspd, mtq)
-    rw = vp[V_RW]
-    # wheel relative to the housing: the half shaft twists by hub - wheel + housing rotation
-    psi = xm[3] * e_crank[0] + xm[4] * e_crank[1] + xm[5] * e_crank[2]
-    psi_d = xm[9] * e_crank[0] + xm[10] * e_crank[1] + xm[11] * e_crank[2]
-    th_w = xm[12] / rw - psi
-    om_w = xm[13] / rw - psi_d
-    alpha = dx[15:30]
-    t_hs, m_h, t1, t2 = driveline_accel(th, om, t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode,
-                                        dp, springs, st_a, st_k, inertia, sign, gt, fd, tau, alpha)
+
+# --- stage right-hand sides (inlined once per window loop) ---------------------------------------
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _coupled_rhs(x, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k, inertia, inv_i,
+                 sign, mt, tq, vp, e_crank, mm, dx, do):
+    """Monolithic derivative of ``x`` (44,) into ``dx[do:do + 44]``; ``tq`` (15,) is scratch.
+
+    Returns (a_v, t_hs, m_h, t_c1, t_c2, t_e, f_shake, alpha_hub).
+    """
+    t_e, f_s = engine_torque_and_shake(x[0], x[15], thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+    th_w, om_w = _wheel_rel_housing(x, vp, e_crank)
+    t_hs, m_h, t1, t2 = chain_dynamics(x, 0, x, 15, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k,
+                                       inertia, sign, mt, tq)
     for i in range(15):
-        dx[i] = om[i]
-    f_s = shaking_force(th[0], om[0], ep)
-    a_v = mount_vehicle_deriv(xm, t_hs, m_h, f_s, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dx[30:44])
-    out[0] = a_v
-    out[1] = t_hs
-    out[2] = m_h
-    out[3] = t1
-    out[4] = t2
-    out[5] = t_e
-    out[6] = f_s
-    out[7] = alpha[14]
+        dx[do + i] = x[15 + i]
+        dx[do + 15 + i] = tq[i] * inv_i[i]
+    a_v = mount_vehicle_fast(x, 30, t_hs, m_h, f_s, vp, mm, dx, do + 30)
+    return a_v, t_hs, m_h, t1, t2, t_e, f_s, tq[14] * inv_i[14]
 
 
-@njit(cache=True, error_model="numpy")
-def clutch_mode_check(x, t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode, tc1, tc2,
-                      dp, springs, st_a, st_k, inertia, gt, fd, tau):
-    """After a step: cheap test whether a clutch may change mode; full update only then.
-
-    ``x`` starts with the 15 rotor angles and 15 speeds; ``tc1, tc2`` are the clutch torques
-    of the last stage evaluation; ``t_e`` the engine torque and ``th_w, om_w`` the wheel
-    angle and speed at the end of the step.
-    """
-    need = False
-    for c in range(2):
-        disc = 4 if c == 0 else 8
-        fn = fn1 if c == 0 else fn2
-        tc = tc1 if c == 0 else tc2
-        cap = static_capacity(fn, dp[D_CL_N], dp[D_CL_R], dp[D_MU_S])
-        slip = x[15 + 3] - x[15 + disc]
-        if mode[M_LOCK1 + c] > 0.5:
-            if abs(tc) > cap * 0.999:
-                need = True
-        elif cap > 0.0 and (slip * mode[M_SLIP1 + c] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]):
-            need = True
-    if need:
-        update_clutch_modes(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode,
-                            dp, springs, st_a, st_k, inertia, gt, fd, tau)
-    else:
-        for c in range(2):
-            disc = 4 if c == 0 else 8
-            slip = x[15 + 3] - x[15 + disc]
-            mode[M_SLIP1 + c] = slip
-            if mode[M_LOCK1 + c] < 0.5 and abs(slip) > dp[D_LOCK_TOL]:
-                mode[M_DIR1 + c] = 1.0 if slip > 0.0 else -1.0
+@njit(cache=True, inline="always", error_model="numpy")
+def _housing_rotation(x, o, e_crank):
+    """Housing rotation about the crank axis [rad] and its rate [rad/s] from the mount states
+    ``x[o:o + 14]`` (or their derivative: rate and acceleration)."""
+    psi = x[o + 3] * e_crank[0] + x[o + 4] * e_crank[1] + x[o + 5] * e_crank[2]
+    psi_d = x[o + 9] * e_crank[0] + x[o + 10] * e_crank[1] + x[o + 11] * e_crank[2]
+    return psi, psi_d
 
 
-@njit(cache=True, error_model="numpy")
-def advance_monolithic(x, n_sub, h, throttle, fn1, fn2, slot1, slot2, mode,
-                       ep, mthr, mspd, mtq,
-                       dp, springs, st_a, st_k, inertia, sign, gt, fd,
-                       vp, minv, kk, cc, e_crank, e_cyl, arm, out):
-    """Integrate the coupled model ``n_sub`` RK4 steps of ``h`` [s] with inputs held.
-
-    On return ``out`` (10,) holds, at the end state: a_v, t_hs, m_h, t_c1, t_c2, t_e, f_shake,
-    alpha_hub, jerk, dT_hs/dt. Returns False if the state went non-finite.
-    """
-    n = x.shape[0]
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xt = np.empty(n)
-    tau = np.empty(15)
-    w = np.empty(6)
-    for _ in range(n_sub):
-        full_rhs(x, throttle, fn1, fn2, slot1, slot2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
-                 inertia, sign, gt, fd, vp, minv, kk, cc, e_crank, e_cyl, arm, tau, w, k1, out)
-        for i in range(n):
-            xt[i] = x[i] + 0.5 * h * k1[i]
-        full_rhs(xt, throttle, fn1, fn2, slot1, slot2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
-                 inertia, sign, gt, fd, vp, minv, kk, cc, e_crank, e_cyl, arm, tau, w, k2, out)
-        for i in range(n):
-            xt[i] = x[i] + 0.5 * h * k2[i]
-        full_rhs(xt, throttle, fn1, fn2, slot1, slot2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
-                 inertia, sign, gt, fd, vp, minv, kk, cc, e_crank, e_cyl, arm, tau, w, k3, out)
-        for i in range(n):
-            xt[i] = x[i] + h * k3[i]
-        full_rhs(xt, throttle, fn1, fn2, slot1, slot2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
-                 inertia, sign, gt, fd, vp, minv, kk, cc, e_crank, e_cyl, arm, tau, w, k4, out)
-        for i in range(n):
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        t_e = engine_torque(x[0], x[15], throttle, ep, mthr, mspd, mtq)
-        psi = x[33] * e_crank[0] + x[34] * e_crank[1] + x[35] * e_crank[2]
-        psi_d = x[39] * e_crank[0] + x[40] * e_crank[1] + x[41] * e_crank[2]
-        clutch_mode_check(x, t_e, x[42] / vp[V_RW] - psi, x[43] / vp[V_RW] - psi_d, fn1, fn2, slot1, slot2, mode,
-                          out[3], out[4], dp, springs, st_a, st_k, inertia, gt, fd, tau)
-    # outputs at the end state
-    full_rhs(x, throttle, fn1, fn2, slot1, slot2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
-             inertia, sign, gt, fd, vp, minv, kk, cc, e_crank, e_cyl, arm, tau, w, k1, out)
+@njit(cache=True, inline="always", error_model="numpy")
+def _wheel_rel_housing(x, vp, e_crank):
+    """Wheel angle and speed relative to the housing from the monolithic state ``x`` (44,): the
+    half shaft twists by hub - wheel + housing rotation."""
     rw = vp[V_RW]
-    a_v = out[0]
-    psi_d = x[39] * e_crank[0] + x[40] * e_crank[1] + x[41] * e_crank[2]
-    psi_dd = k1[39] * e_crank[0] + k1[40] * e_crank[1] + k1[41] * e_crank[2]
-    t_hs_dot = dp[D_K10] * (x[15 + 14] - x[43] / rw + psi_d) + dp[D_C10] * (out[7] - a_v / rw + psi_dd)
-    out[8] = body_jerk(x[30:44], k1[30:44], a_v, t_hs_dot, vp, kk, cc)
-    out[9] = t_hs_dot
-    for i in range(n):
-        if not np.isfinite(x[i]):
-            return False
-    return True
+    psi, psi_d = _housing_rotation(x, 30, e_crank)
+    return x[42] / rw - psi, x[43] / rw - psi_d
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -167,32 +102,254 @@ def _wave(wave, off, n_w, t_rel, h_comm):
     return (1.0 - f) * wave[off + i] + f * wave[off + i + 1]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _driveline_stage(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                     inertia, inv_i, sign, mt, tq, dx, do):
+    """Driveline-alone derivative of ``xd`` (30,) into ``dx[do:do + 30]``: engine torque from its
+    waveform, the wheel from its extrapolation ``wheel = (t_offset, angle, speed, accel)``.
+
+    Returns (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank, th_w).
+    """
+    t_e = _wave(torque_wave, 0, n_w, t_rel, h_comm)
+    tw = t_rel + wheel[0]
+    th_w = wheel[1] + wheel[2] * tw + 0.5 * wheel[3] * tw * tw
+    om_w = wheel[2] + wheel[3] * tw
+    t_hs, m_h, t1, t2 = chain_dynamics(xd, 0, xd, 15, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k,
+                                       inertia, sign, mt, tq)
+    for i in range(15):
+        dx[do + i] = xd[15 + i]
+        dx[do + 15 + i] = tq[i] * inv_i[i]
+    return t_hs, m_h, t1, t2, t_e, tq[14] * inv_i[14], om_w, wheel[3], tq[0] * inv_i[0], th_w
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _coupled_rhs_nc(x, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k, inertia, inv_i,
+                    sign, mt, tq, vp, e_crank, mm, dx, do):
+    """:func:`_coupled_rhs` compiled once as a function, for every use outside a stage loop."""
+    return _coupled_rhs(x, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k, inertia,
+                        inv_i, sign, mt, tq, vp, e_crank, mm, dx, do)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _driveline_stage_nc(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                        inertia, inv_i, sign, mt, tq, dx, do):
+    """:func:`_driveline_stage` compiled once as a function (see :func:`_coupled_rhs_nc`)."""
+    return _driveline_stage(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                            inertia, inv_i, sign, mt, tq, dx, do)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _engine_torque_nc(theta, omega, thr_i, thr_a, ep, hc, kmax, mspd, mtq):
+    """Engine torque alone (:func:`engine_torque_and_shake`), for the clutch-mode updates."""
+    t_e, _ = engine_torque_and_shake(theta, omega, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+    return t_e
+
+
+# --- clutch modes after a step -------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
+    """Cheap test whether a clutch may change mode after a step (``x`` starts with the 15 angles
+    and 15 speeds; ``tc1, tc2`` the clutch torques of the last stage evaluation)."""
+    need = False
+    for c in range(2):
+        disc = 4 if c == 0 else 8
+        fn = fn1 if c == 0 else fn2
+        tc = tc1 if c == 0 else tc2
+        cap = static_capacity(fn, dp[D_CL_N], dp[D_CL_R], dp[D_MU_S])
+        slip = x[15 + 3] - x[15 + disc]
+        if mode[M_LOCK1 + c] > 0.5:
+            if abs(tc) > cap * 0.999:
+                need = True
+        elif cap > 0.0 and (slip * mode[M_SLIP1 + c] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]):
+            need = True
+    return need
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _track_slip(x, mode, dp):
+    """No mode change: record the slips (and friction directions of slipping clutches)."""
+    for c in range(2):
+        disc = 4 if c == 0 else 8
+        slip = x[15 + 3] - x[15 + disc]
+        mode[M_SLIP1 + c] = slip
+        d = mode[M_DIR1 + c]
+        if mode[M_LOCK1 + c] < 0.5 and abs(slip) > dp[D_LOCK_TOL]:
+            d = 1.0 if slip > 0.0 else -1.0
+        mode[M_DIR1 + c] = d
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
+    """The full hybrid update (:func:`update_clutch_modes`) at the state ``x``."""
+    update_clutch_modes_mt(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia,
+                           mt, tau)
+
+
+@njit(cache=True, error_model="numpy")
+def clutch_mode_check(x, t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode, tc1, tc2,
+                      dp, springs, st_a, st_k, inertia, gt, fd, tau):
+    """After a step: cheap test whether a clutch may change mode; full update only then.
+
+    ``x`` starts with the 15 rotor angles and 15 speeds; ``tc1, tc2`` are the clutch torques
+    of the last stage evaluation; ``t_e`` the engine torque and ``th_w, om_w`` the wheel
+    angle and speed at the end of the step. (The window kernels inline the same two steps and
+    evaluate ``t_e`` only when the full update runs.)
+    """
+    if _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
+        update_clutch_modes(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode,
+                            dp, springs, st_a, st_k, inertia, gt, fd, tau)
+    else:
+        _track_slip(x, mode, dp)
+
+
+# --- per-call setup (allocating; the window loops allocate nothing) ------------------------------
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _driveline_setup(gt, fd, slot1, slot2, inertia):
+    """Active mesh rows (4, G_A0 + L), reciprocal inertias (15,) and a scratch (15,)."""
+    mt = np.empty((4, gt.shape[2]))
+    active_meshes(gt, fd, slot1, slot2, mt)
+    inv_i = np.empty(15)
+    for i in range(15):
+        inv_i[i] = 1.0 / inertia[i]
+    return mt, inv_i, np.empty(15)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _engine_setup(ep):
+    """Harmonic coefficients per order (:func:`fold_harmonics`) and the highest order."""
+    hc = np.empty((MAX_FOLDED_ORDER + 1, 2))
+    kmax = fold_harmonics(ep, hc)
+    return hc, kmax
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mount_setup(minv, kk, cc, e_crank, e_cyl, arm):
+    """Premultiplied mount matrices (:func:`mount_precompute`)."""
+    mm = np.empty((7, N_MM_COLS))
+    mount_precompute(minv, kk, cc, e_crank, e_cyl, arm, mm)
+    return mm
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _store8(r, out):
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _store9(r, out):
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8] = (r[0], r[1], r[2], r[3], r[4], r[5], r[6],
+                                                                              r[7], r[8])
+
+
+# --- monolithic ----------------------------------------------------------------------------------
+
+
+@njit(cache=True, error_model="numpy")
+def full_rhs(x, throttle, fn1, fn2, slot1, slot2, mode,
+             ep, mthr, mspd, mtq,
+             dp, springs, st_a, st_k, inertia, sign, gt, fd,
+             vp, minv, kk, cc, e_crank, e_cyl, arm,
+             tau, w, dx, out):
+    """Monolithic derivative ``dx`` (44,), the same as one stage of :func:`advance_monolithic`.
+    ``out`` gets (a_v, t_hs, m_h, t_c1, t_c2, t_e, f_shake, alpha_hub). ``tau`` (15,) and
+    ``w`` (6,) are not used (kept for the signature)."""
+    mt, inv_i, tq = _driveline_setup(gt, fd, slot1, slot2, inertia)
+    hc, kmax = _engine_setup(ep)
+    mm = _mount_setup(minv, kk, cc, e_crank, e_cyl, arm)
+    thr_i, thr_a = _bracket(mthr, throttle)
+    r = _coupled_rhs_nc(x, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k, inertia,
+                        inv_i, sign, mt, tq, vp, e_crank, mm, dx, np.int64(0))
+    _store8(r, out)
+
+
+@njit(cache=True, error_model="numpy")
+def advance_monolithic(x, n_sub, h, throttle, fn1, fn2, slot1, slot2, mode,
+                       ep, mthr, mspd, mtq,
+                       dp, springs, st_a, st_k, inertia, sign, gt, fd,
+                       vp, minv, kk, cc, e_crank, e_cyl, arm, out):
+    """Integrate the coupled model ``n_sub`` RK4 steps of ``h`` [s] with inputs held.
+
+    On return ``out`` (10,) holds, at the end state: a_v, t_hs, m_h, t_c1, t_c2, t_e, f_shake,
+    alpha_hub, jerk, dT_hs/dt. Returns False if the state went non-finite.
+    """
+    mt, inv_i, tau = _driveline_setup(gt, fd, slot1, slot2, inertia)
+    hc, kmax = _engine_setup(ep)
+    mm = _mount_setup(minv, kk, cc, e_crank, e_cyl, arm)
+    k = np.empty(N_STAGES * NX)  # stage derivatives, stage s at [s NX, (s + 1) NX)
+    return _advance_monolithic(x, n_sub, h, throttle, fn1, fn2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
+                               inertia, sign, vp, kk, cc, e_crank, out, mt, inv_i, tau, hc, kmax, mm, k,
+                               np.empty(NX), np.empty(15))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _advance_monolithic(x, n_sub, h, throttle, fn1, fn2, mode, ep, mthr, mspd, mtq, dp, springs, st_a, st_k,
+                        inertia, sign, vp, kk, cc, e_crank, out, mt, inv_i, tau, hc, kmax, mm, k, xt, tq):
+    """:func:`advance_monolithic` after the setup (no allocation, no reference counting)."""
+    n_stages = k.shape[0] // NX  # 4, from a shape so that LLVM cannot unroll the stage loop
+    thr_i, thr_a = _bracket(mthr, throttle)
+    rw = vp[V_RW]
+    half = 0.5 * h
+    sixth = h / 6.0
+    for _ in range(n_sub):
+        tc1 = 0.0
+        tc2 = 0.0
+        for st in range(n_stages):
+            if st == 0:
+                for i in range(NX):
+                    xt[i] = x[i]
+            else:
+                c = half if st < 3 else h
+                o = (st - 1) * NX
+                for i in range(NX):
+                    xt[i] = x[i] + c * k[o + i]
+            r = _coupled_rhs(xt, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k,
+                             inertia, inv_i, sign, mt, tq, vp, e_crank, mm, k, st * NX)
+            tc1 = r[3]
+            tc2 = r[4]
+        for i in range(NX):
+            x[i] += sixth * (k[i] + 2.0 * k[NX + i] + 2.0 * k[2 * NX + i] + k[3 * NX + i])
+        if _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
+            t_e = _engine_torque_nc(x[0], x[15], thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+            th_w, om_w = _wheel_rel_housing(x, vp, e_crank)
+            _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
+        else:
+            _track_slip(x, mode, dp)
+    # outputs at the end state
+    r = _coupled_rhs_nc(x, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k, inertia,
+                        inv_i, sign, mt, tq, vp, e_crank, mm, k, np.int64(0))
+    _store8(r, out)
+    a_v = out[0]
+    _, psi_d = _housing_rotation(x, 30, e_crank)
+    _, psi_dd = _housing_rotation(k, 30, e_crank)
+    t_hs_dot = dp[D_K10] * (x[15 + 14] - x[43] / rw + psi_d) + dp[D_C10] * (out[7] - a_v / rw + psi_dd)
+    out[8] = body_jerk(x[30:44], k[30:44], a_v, t_hs_dot, vp, kk, cc)
+    out[9] = t_hs_dot
+    for i in range(NX):
+        if not np.isfinite(x[i]):
+            return False
+    return True
+
+
+# --- co-simulation: driveline --------------------------------------------------------------------
+
+
 @njit(cache=True, error_model="numpy")
 def driveline_rhs(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode,
                   dp, springs, st_a, st_k, inertia, sign, gt, fd, rw, tau, dx, out):
     """Driveline-alone derivative (30,) with the engine torque from its waveform and the wheel
     from its extrapolation ``wheel = (t_offset, angle, speed, accel)``, all relative to the
-    powertrain housing (wheel minus housing rotation about the crank axis). ``out`` gets
-    (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w)."""
-    t_e = _wave(torque_wave, 0, n_w, t_rel, h_comm)
-    tw = t_rel + wheel[0]
-    th_w = wheel[1] + wheel[2] * tw + 0.5 * wheel[3] * tw * tw
-    om_w = wheel[2] + wheel[3] * tw
-    alpha = dx[15:30]
-    t_hs, m_h, t1, t2 = driveline_accel(xd[0:15], xd[15:30], t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode,
-                                        dp, springs, st_a, st_k, inertia, sign, gt, fd, tau, alpha)
-    for i in range(15):
-        dx[i] = xd[15 + i]
-    out[0] = t_hs
-    out[1] = m_h
-    out[2] = t1
-    out[3] = t2
-    out[4] = t_e
-    out[5] = alpha[14]
-    out[6] = om_w
-    out[7] = wheel[3]
-    out[8] = alpha[0]
-    return th_w
+    powertrain housing (wheel minus housing rotation about the crank axis); the same as one stage
+    of :func:`advance_driveline`. ``out`` gets (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w,
+    alpha_crank); ``tau`` (15,) is not used (kept for the signature). Returns the wheel angle."""
+    mt, inv_i, tq = _driveline_setup(gt, fd, slot1, slot2, inertia)
+    r = _driveline_stage_nc(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                            inertia, inv_i, sign, mt, tq, dx, np.int64(0))
+    _store9(r, out)
+    return r[9]
 
 
 @njit(cache=True, error_model="numpy")
@@ -205,47 +362,65 @@ def advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, s
     ends with the end-state values (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank).
     Returns False if the state went non-finite.
     """
-    n = 30
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xt = np.empty(n)
-    tau = np.empty(15)
+    mt, inv_i, tau = _driveline_setup(gt, fd, slot1, slot2, inertia)
+    k = np.empty(N_STAGES * N_DL)
+    return _advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                              inertia, sign, reaction_wave, out, mt, inv_i, tau, k, np.empty(N_DL), np.empty(15))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                       inertia, sign, reaction_wave, out, mt, inv_i, tau, k, xt, tq):
+    """:func:`advance_driveline` after the setup (no allocation, no reference counting)."""
+    n = N_DL
+    n_stages = k.shape[0] // n  # 4 (see _advance_monolithic)
     every = n_sub // (n_w - 1)
+    half = 0.5 * h
+    sixth = h / 6.0
     t = 0.0
     for s in range(n_sub + 1):
-        driveline_rhs(xd, t, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode, dp, springs, st_a,
-                      st_k, inertia, sign, gt, fd, rw, tau, k1, out)
-        if s % every == 0:
-            j = s // every
-            reaction_wave[j] = xd[14]
-            reaction_wave[n_w + j] = xd[15 + 14]
-            reaction_wave[2 * n_w + j] = out[5]
-            reaction_wave[3 * n_w + j] = out[1]
+        r = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        for st in range(n_stages):
+            if st == 0:
+                for i in range(n):
+                    xt[i] = xd[i]
+                tt = t
+            else:
+                c = half if st < 3 else h
+                tt = t + c
+                o = (st - 1) * n
+                for i in range(n):
+                    xt[i] = xd[i] + c * k[o + i]
+            r = _driveline_stage(xt, tt, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
+                                 inertia, inv_i, sign, mt, tq, k, st * n)
+            if st == 0:
+                # the derivative at a step start also gives the reaction samples
+                if s % every == 0:
+                    j = s // every
+                    reaction_wave[j] = xd[14]
+                    reaction_wave[n_w + j] = xd[15 + 14]
+                    reaction_wave[2 * n_w + j] = r[5]
+                    reaction_wave[3 * n_w + j] = r[1]
+                if s == n_sub:
+                    break
         if s == n_sub:
+            _store9(r, out)
             break
         for i in range(n):
-            xt[i] = xd[i] + 0.5 * h * k1[i]
-        driveline_rhs(xt, t + 0.5 * h, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode, dp, springs,
-                      st_a, st_k, inertia, sign, gt, fd, rw, tau, k2, out)
-        for i in range(n):
-            xt[i] = xd[i] + 0.5 * h * k2[i]
-        driveline_rhs(xt, t + 0.5 * h, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode, dp, springs,
-                      st_a, st_k, inertia, sign, gt, fd, rw, tau, k3, out)
-        for i in range(n):
-            xt[i] = xd[i] + h * k3[i]
-        th_w = driveline_rhs(xt, t + h, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode, dp,
-                             springs, st_a, st_k, inertia, sign, gt, fd, rw, tau, k4, out)
-        for i in range(n):
-            xd[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            xd[i] += sixth * (k[i] + 2.0 * k[n + i] + 2.0 * k[2 * n + i] + k[3 * n + i])
+        # r: the last stage, at the step end (t_e from the waveform, the wheel extrapolated)
+        if _mode_change_possible(xd, fn1, fn2, mode, r[2], r[3], dp):
+            _update_modes(xd, r[4], r[9], r[6], fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
+        else:
+            _track_slip(xd, mode, dp)
         t += h
-        clutch_mode_check(xd, out[4], th_w, out[6], fn1, fn2, slot1, slot2, mode, out[2], out[3],
-                          dp, springs, st_a, st_k, inertia, gt, fd, tau)
     for i in range(n):
         if not np.isfinite(xd[i]):
             return False
     return True
+
+
+# --- co-simulation: powertrain on mounts and body ------------------------------------------------
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -256,8 +431,7 @@ def _half_shaft_from_hub(xm, t, reaction_wave, n_w, h_comm, k10, c10, rw, e_cran
     the hub motion it receives (interpolated) and its own wheel and housing rotation."""
     th_h = _wave(reaction_wave, 0, n_w, t, h_comm)
     om_h = _wave(reaction_wave, n_w, n_w, t, h_comm)
-    psi = xm[3] * e_crank[0] + xm[4] * e_crank[1] + xm[5] * e_crank[2]
-    psi_d = xm[9] * e_crank[0] + xm[10] * e_crank[1] + xm[11] * e_crank[2]
+    psi, psi_d = _housing_rotation(xm, 0, e_crank)
     return k10 * (th_h - xm[12] / rw + psi) + c10 * (om_h - xm[13] / rw + psi_d)
 
 
@@ -270,47 +444,48 @@ def advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c10
     housing moment [N m] at ``n_w`` instants of the window. ``out`` (4,) receives at the window
     end: a_v, jerk, t_hs, m_h. Returns False if non-finite.
     """
-    n = 14
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xt = np.empty(n)
-    w = np.empty(6)
+    mm = _mount_setup(minv, kk, cc, e_crank, e_cyl, arm)
+    return _advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c10, vp, kk, cc, e_crank, out,
+                          mm, np.empty(N_STAGES * N_MV), np.empty(N_MV))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c10, vp, kk, cc, e_crank, out, mm, k,
+                   xt):
+    """:func:`advance_mount` after the setup (no allocation, no reference counting)."""
+    n = N_MV
+    n_stages = k.shape[0] // n  # 4 (see _advance_monolithic)
     rw = vp[V_RW]
+    half = 0.5 * h
+    sixth = h / 6.0
     t = 0.0
     for _ in range(n_sub):
-        t_hs = _half_shaft_from_hub(xm, t, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
-        mount_vehicle_deriv(xm, t_hs, _wave(reaction_wave, 3 * n_w, n_w, t, h_comm),
-                            _wave(shake_wave, 0, n_w, t, h_comm), vp, minv, kk, cc, e_crank, e_cyl, arm, w, k1)
-        th = t + 0.5 * h
-        m_h = _wave(reaction_wave, 3 * n_w, n_w, th, h_comm)
-        f_s = _wave(shake_wave, 0, n_w, th, h_comm)
+        for st in range(n_stages):
+            if st == 0:
+                tt = t
+                for i in range(n):
+                    xt[i] = xm[i]
+            else:
+                c = half if st < 3 else h
+                tt = t + c
+                o = (st - 1) * n
+                for i in range(n):
+                    xt[i] = xm[i] + c * k[o + i]
+            t_hs = _half_shaft_from_hub(xt, tt, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
+            mount_vehicle_fast(xt, 0, t_hs, _wave(reaction_wave, 3 * n_w, n_w, tt, h_comm),
+                               _wave(shake_wave, 0, n_w, tt, h_comm), vp, mm, k, st * n)
         for i in range(n):
-            xt[i] = xm[i] + 0.5 * h * k1[i]
-        t_hs = _half_shaft_from_hub(xt, th, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
-        mount_vehicle_deriv(xt, t_hs, m_h, f_s, vp, minv, kk, cc, e_crank, e_cyl, arm, w, k2)
-        for i in range(n):
-            xt[i] = xm[i] + 0.5 * h * k2[i]
-        t_hs = _half_shaft_from_hub(xt, th, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
-        mount_vehicle_deriv(xt, t_hs, m_h, f_s, vp, minv, kk, cc, e_crank, e_cyl, arm, w, k3)
-        for i in range(n):
-            xt[i] = xm[i] + h * k3[i]
-        t_hs = _half_shaft_from_hub(xt, t + h, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
-        mount_vehicle_deriv(xt, t_hs, _wave(reaction_wave, 3 * n_w, n_w, t + h, h_comm),
-                            _wave(shake_wave, 0, n_w, t + h, h_comm), vp, minv, kk, cc, e_crank, e_cyl, arm, w, k4)
-        for i in range(n):
-            xm[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            xm[i] += sixth * (k[i] + 2.0 * k[n + i] + 2.0 * k[2 * n + i] + k[3 * n + i])
         t += h
     t_hs = _half_shaft_from_hub(xm, h_comm, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
     m_h = reaction_wave[4 * n_w - 1]
-    a_v = mount_vehicle_deriv(xm, t_hs, m_h, shake_wave[n_w - 1], vp, minv, kk, cc, e_crank, e_cyl, arm, w, k1)
-    psi_d = xm[9] * e_crank[0] + xm[10] * e_crank[1] + xm[11] * e_crank[2]
-    psi_dd = k1[9] * e_crank[0] + k1[10] * e_crank[1] + k1[11] * e_crank[2]
+    a_v = mount_vehicle_fast(xm, 0, t_hs, m_h, shake_wave[n_w - 1], vp, mm, k, 0)
+    _, psi_d = _housing_rotation(xm, 0, e_crank)
+    _, psi_dd = _housing_rotation(k, 0, e_crank)
     t_hs_dot = (k10 * (reaction_wave[2 * n_w - 1] - xm[13] / rw + psi_d)
                 + c10 * (reaction_wave[3 * n_w - 1] - a_v / rw + psi_dd))
     out[0] = a_v
-    out[1] = body_jerk(xm, k1, a_v, t_hs_dot, vp, kk, cc)
+    out[1] = body_jerk(xm, k, a_v, t_hs_dot, vp, kk, cc)
     out[2] = t_hs
     out[3] = m_h
     for i in range(n):
@@ -323,9 +498,10 @@ def advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c10
 def engine_waveform(t_rel0, n_w, h_comm, crank, throttle, ep, mthr, mspd, mtq, torque_out, shake_out):
     """Engine torque and shaking force at ``n_w`` instants ``t_rel0 + k h_comm / (n_w - 1)``
     after the crank sample ``crank = (angle, speed, accel)``, from its quadratic prediction."""
+    hc, kmax = _engine_setup(ep)
+    thr_i, thr_a = _bracket(mthr, throttle)
     for k in range(n_w):
         tau = t_rel0 + k * h_comm / (n_w - 1)
         th = crank[0] + crank[1] * tau + 0.5 * crank[2] * tau * tau
         om = crank[1] + crank[2] * tau
-        torque_out[k] = engine_torque(th, om, throttle, ep, mthr, mspd, mtq)
-        shake_out[k] = shaking_force(th, om, ep)
+        torque_out[k], shake_out[k] = engine_torque_and_shake(th, om, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
