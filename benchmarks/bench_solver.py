@@ -58,7 +58,7 @@ def _worker_run(scenario: str, variant: str, runner: str, overrides: list[str]) 
     res = run(cfg)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"sim_s": res.sim_time_s, "wall_s": wall, "cpu_s": cpu, "kernel_s": res.wall_time_s,
-            "step_s": cfg.solver.step_s}
+            "step_s": cfg.cosim.substep_s if runner == "cosim" else cfg.solver.step_s}
 
 
 def _worker_compile() -> dict:
@@ -94,17 +94,18 @@ def _worker_compile() -> dict:
     timed("full_rhs", lambda: K.full_rhs(x.copy(), 0.1, 0.0, 0.0, s0, s1, init.mode.copy(), *ea, *da, *ma,
                                          np.zeros(15), np.zeros(6), np.zeros(44), np.zeros(10)))
     n_w = cfg.cosim.waveform_samples
-    n_sub = int(round(cfg.cosim.h_comm_s / cfg.solver.step_s))
+    n_sub = int(round(cfg.cosim.h_comm_s / cfg.cosim.substep_s))
     dd = plant.driveline
     dargs = (dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness, dd.inertia, dd.sign, dd.gear_table, dd.fd_table,
              cfg.vehicle.wheel_radius_m)
-    timed("advance_driveline", lambda: K.advance_driveline(x[:30].copy(), n_sub, cfg.solver.step_s, cfg.cosim.h_comm_s,
+    hs = cfg.cosim.substep_s
+    timed("advance_driveline", lambda: K.advance_driveline(x[:30].copy(), n_sub, hs, cfg.cosim.h_comm_s,
                                                            np.zeros(n_w), n_w, np.zeros(4), 0.0, 0.0, s0, s1,
                                                            init.mode.copy(), *dargs, np.zeros(4 * n_w), np.zeros(9)))
     timed("driveline_rhs", lambda: K.driveline_rhs(x[:30].copy(), 0.0, np.zeros(n_w), n_w, cfg.cosim.h_comm_s,
                                                    np.zeros(4), 0.0, 0.0, s0, s1, init.mode.copy(), *dargs,
                                                    np.zeros(15), np.zeros(30), np.zeros(9)))
-    timed("advance_mount", lambda: K.advance_mount(x[30:].copy(), n_sub, cfg.solver.step_s, cfg.cosim.h_comm_s,
+    timed("advance_mount", lambda: K.advance_mount(x[30:].copy(), n_sub, cfg.cosim.substep_s, cfg.cosim.h_comm_s,
                                                    np.zeros(4 * n_w), np.zeros(n_w), n_w, dd.dp[0], dd.dp[1], *ma,
                                                    np.zeros(4)))
     timed("engine_waveform", lambda: K.engine_waveform(0.0, n_w, cfg.cosim.h_comm_s, np.array([0.0, 80.0, 0.0]), 0.1,

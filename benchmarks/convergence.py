@@ -13,9 +13,11 @@ Usage::
         [--scenarios start,shift,tip_in_out] [--variants 6dof,rigid] [--runner monolithic]
         [--set KEY=VALUE ...] [--jobs 2] [--cache DIR] [--json FILE] [--quick]
 
-Each step must divide ``cosim.h_comm_s``; ``cosim.waveform_samples`` is lowered per step
-when ``waveform_samples - 1`` does not divide the sub-steps (the monolithic solver does not
-use it; the co-simulation then exchanges fewer waveform samples). A step beyond the RK4
+The step under study is ``solver.step_s`` for the monolithic runner and ``cosim.substep_s``
+for the co-simulation (both are set). Each step must divide ``cosim.h_comm_s``;
+``cosim.waveform_samples`` is lowered per step when ``waveform_samples - 1`` does not divide
+the sub-steps (the monolithic solver does not use it; the co-simulation then exchanges fewer
+waveform samples). A step beyond the RK4
 stability limit of ``params.validate`` is reported as ``rejected``.
 
 Results are cached (``--cache``, default ``$TMPDIR/dct_mount_sim_convergence``) under a key
@@ -73,7 +75,9 @@ def step_overrides(step: float, base_overrides: list[str], no_mount: bool, scena
     if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
         raise ValueError(f"step {step:g} s does not divide cosim.h_comm_s = {cfg.cosim.h_comm_s:g} s")
     n_w = waveform_samples_for(int(round(n_sub)), cfg.cosim.waveform_samples)
-    return list(base_overrides) + [f"solver.step_s={step!r}", f"cosim.waveform_samples={n_w}"]
+    # the monolithic solver steps with solver.step_s, the co-simulation units with cosim.substep_s
+    return list(base_overrides) + [f"solver.step_s={step!r}", f"cosim.substep_s={step!r}",
+                                   f"cosim.waveform_samples={n_w}"]
 
 
 def run_one(job: dict) -> dict:

@@ -64,8 +64,8 @@ class _Base(Unit):
         self.cfg = cfg
         self.plant = plant or Plant(cfg)
         self.n_w = int(cfg.cosim.waveform_samples)
-        self.n_sub = int(round(cfg.cosim.h_comm_s / cfg.solver.step_s))
-        self.h = cfg.solver.step_s
+        self.n_sub = int(round(cfg.cosim.h_comm_s / cfg.cosim.substep_s))
+        self.h = cfg.cosim.substep_s
         self.init = initial_state(cfg, self.plant.driveline)
         self.x0, self.dx0, self.out0, self.f0 = _initial_coupling(self.plant, self.init)
 

@@ -140,6 +140,7 @@ class SolverParams:
 @dataclass(frozen=True)
 class CosimParams:
     h_comm_s: float
+    substep_s: float
     waveform_samples: int
 
 

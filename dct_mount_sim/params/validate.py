@@ -92,16 +92,17 @@ def validate(cfg) -> None:
 
     w_max = Plant(cfg).highest_frequency_rad_s()
     limit = 2.5 / w_max
-    if s.step_s > limit:
-        raise ConfigError(f"solver.step_s: {s.step_s:g} s is larger than stable for RK4 (limit {limit:.3g} s, "
-                          f"fastest driveline mode {w_max / 6.283185307:.0f} Hz)")
-    n_sub = co.h_comm_s / s.step_s
-    if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
-        raise ConfigError(f"solver.step_s: must divide cosim.h_comm_s ({co.h_comm_s}) into whole steps, "
-                          f"got {s.step_s}")
-    if co.waveform_samples < 2 or round(n_sub) % (co.waveform_samples - 1) != 0:
-        raise ConfigError(f"cosim.waveform_samples: waveform_samples - 1 must divide the {round(n_sub)} "
-                          f"sub-steps per communication step, got {co.waveform_samples}")
+    for key, step in (("solver.step_s", s.step_s), ("cosim.substep_s", co.substep_s)):
+        if step > limit:
+            raise ConfigError(f"{key}: {step:g} s is larger than stable for RK4 (limit {limit:.3g} s, "
+                              f"fastest driveline mode {w_max / 6.283185307:.0f} Hz)")
+        n_sub = co.h_comm_s / step
+        if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
+            raise ConfigError(f"{key}: must divide cosim.h_comm_s ({co.h_comm_s}) into whole steps, got {step}")
+    n_sub = round(co.h_comm_s / co.substep_s)
+    if co.waveform_samples < 2 or n_sub % (co.waveform_samples - 1) != 0:
+        raise ConfigError(f"cosim.waveform_samples: waveform_samples - 1 must divide the {n_sub} "
+                          f"co-simulation sub-steps per communication step, got {co.waveform_samples}")
     sc = cfg.scenario
     if not sc.duration_s > 0:
         raise ConfigError(f"scenario.duration_s: must be > 0, got {sc.duration_s}")

@@ -239,6 +239,37 @@ def _mount_forces(xm, a_v, m_h, f_shake, vp, mass, kinv, point_stiffness, point_
         total[5] += p[0] * f[1] - p[1] * f[0]
 
 
+@njit(cache=True, error_model="numpy")
+def _mount_forces_series(xm, a_v, m_h, f_shake, vp, mass, kinv, point_stiffness, point_damping, positions, e_crank,
+                         e_cyl, arm, forces, total):
+    for n in range(xm.shape[0]):
+        _mount_forces(xm[n], a_v[n], m_h[n], f_shake[n], vp, mass, kinv, point_stiffness, point_damping, positions,
+                      e_crank, e_cyl, arm, forces[n], total[n])
+
+
+def mount_forces_series(xm, a_v, m_h, f_shake, data: MountVehicleData):
+    """:func:`mount_forces` for ``n`` samples at once.
+
+    Parameters
+    ----------
+    xm : (n, 14) mount / body states; a_v, m_h, f_shake : (n,) body acceleration [m/s^2],
+        housing moment [N m] and engine shaking force [N] of each sample.
+
+    Returns
+    -------
+    forces : (n, 3, 3) force of each mount on the body [N]; total : (n, 6) total wrench [N, N m].
+    """
+    n = xm.shape[0]
+    forces = np.empty((n, 3, 3))
+    total = np.empty((n, 6))
+    f64 = np.float64
+    _mount_forces_series(np.ascontiguousarray(xm, dtype=f64), np.ascontiguousarray(a_v, dtype=f64),
+                         np.ascontiguousarray(m_h, dtype=f64), np.ascontiguousarray(f_shake, dtype=f64), data.vp,
+                         data.mass, data.kinv, data.point_stiffness, data.point_damping, data.positions, data.e_crank,
+                         data.e_cyl, data.arm, forces, total)
+    return forces, total
+
+
 def mount_forces(xm, a_v, m_h, f_shake, data: MountVehicleData):
     """Force of each mount on the body (3, 3) [N] and the total wrench on the body (6,).
 

@@ -18,9 +18,9 @@ from ..params import Config
 from ..physics.driveline import M_LOCK1, M_LOCK2, apply_gear_change
 from ..physics.gears import gear_slot
 from ..physics.steady import initial_state
-from ..physics.vehicle import mount_forces
+from ..physics.vehicle import mount_forces_series
 from ..plant import Plant
-from ..results import SimResult
+from ..results import COLUMNS, SimResult
 from .kernels import NX, advance_monolithic
 
 
@@ -63,27 +63,45 @@ def _locate_nonfinite(x_start, mode_start, n_sub, h, args, t0):
     return t0 + n_sub * h, _block_name(x) or "driveline"
 
 
-def sample_row(t, x, mode, out, throttle, plant: Plant):
-    """One output sample (dict keyed as ``results.COLUMNS``)."""
-    xm = x[30:44]
-    forces, total = mount_forces(xm, out[0], out[2], out[6], plant.mount)
-    q = xm[:6]
-    row = {
-        "time_s": t, "vehicle_position_m": xm[12], "vehicle_speed_m_s": xm[13],
-        "vehicle_accel_m_s2": out[0], "jerk_m_s3": out[8], "engine_speed_rad_s": x[15],
-        "clutch_drum_speed_rad_s": x[18], "clutch1_disc_speed_rad_s": x[19],
-        "clutch2_disc_speed_rad_s": x[23], "clutch1_torque_n_m": out[3], "clutch2_torque_n_m": out[4],
-        "clutch1_locked": mode[M_LOCK1], "clutch2_locked": mode[M_LOCK2], "engine_torque_n_m": out[5],
-        "throttle": throttle, "half_shaft_torque_n_m": out[1], "housing_moment_n_m": out[2],
+# layout of one recorded sample: time, the state x (44), the kernel outputs (10), lock flags, throttle
+_R_T, _R_X, _R_OUT, _R_LOCK, _R_THR = 0, 1, 1 + NX, 1 + NX + 10, 1 + NX + 12
+_R_WIDTH = _R_THR + 1
+
+
+def record_sample(rec, i, t, x, mode, out, throttle) -> None:
+    """Store sample ``i`` of the raw outputs in ``rec`` (n, _R_WIDTH); :func:`signals_from_records`
+    turns them into signals after the run (no per-sample dict)."""
+    r = rec[i]
+    r[_R_T] = t
+    r[_R_X:_R_X + NX] = x
+    r[_R_OUT:_R_OUT + 10] = out
+    r[_R_LOCK] = mode[M_LOCK1]
+    r[_R_LOCK + 1] = mode[M_LOCK2]
+    r[_R_THR] = throttle
+
+
+def signals_from_records(rec, plant: Plant) -> dict:
+    """Signals (dict keyed as ``results.COLUMNS``, arrays (n,)) from the raw samples ``rec``."""
+    x = rec[:, _R_X:_R_X + NX]
+    out = rec[:, _R_OUT:_R_OUT + 10]
+    xm = x[:, 30:44]
+    forces, total = mount_forces_series(xm, out[:, 0], out[:, 2], out[:, 6], plant.mount)
+    sig = {
+        "time_s": rec[:, _R_T], "vehicle_position_m": xm[:, 12], "vehicle_speed_m_s": xm[:, 13],
+        "vehicle_accel_m_s2": out[:, 0], "jerk_m_s3": out[:, 8], "engine_speed_rad_s": x[:, 15],
+        "clutch_drum_speed_rad_s": x[:, 18], "clutch1_disc_speed_rad_s": x[:, 19],
+        "clutch2_disc_speed_rad_s": x[:, 23], "clutch1_torque_n_m": out[:, 3], "clutch2_torque_n_m": out[:, 4],
+        "clutch1_locked": rec[:, _R_LOCK], "clutch2_locked": rec[:, _R_LOCK + 1], "engine_torque_n_m": out[:, 5],
+        "throttle": rec[:, _R_THR], "half_shaft_torque_n_m": out[:, 1], "housing_moment_n_m": out[:, 2],
     }
     for i, name in enumerate(("left", "right", "rear")):
         for k, ax in enumerate("xyz"):
-            row[f"mount_{name}_f{ax}_n"] = forces[i, k]
+            sig[f"mount_{name}_f{ax}_n"] = forces[:, i, k]
     for k, ax in enumerate("xyz"):
-        row[f"mount_total_f{ax}_n"] = total[k]
+        sig[f"mount_total_f{ax}_n"] = total[:, k]
     for k, name in enumerate(("x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad")):
-        row[f"powertrain_{name}"] = q[k]
-    return row
+        sig[f"powertrain_{name}"] = xm[:, k]
+    return {k: np.array(sig[k], dtype=float) for k in COLUMNS}
 
 
 def run_monolithic(cfg: Config, progress=None) -> SimResult:
@@ -95,8 +113,6 @@ def run_monolithic(cfg: Config, progress=None) -> SimResult:
     progress : callable(fraction: float) or None
         Called about 50 times during the run.
     """
-    from ..results import stack_rows
-
     plant = Plant(cfg)
     dd = plant.driveline
     init = initial_state(cfg, dd)
@@ -131,7 +147,10 @@ def run_monolithic(cfg: Config, progress=None) -> SimResult:
     # initial sample (outputs at t = 0)
     advance_monolithic(x, 0, h, init.throttle, applied.clutch_force_n[0], applied.clutch_force_n[1],
                        slots[0], slots[1], mode, *eargs, *dargs, *margs, out)
-    rows = [sample_row(0.0, x, mode, out, init.throttle, plant)]
+    rec = np.empty((1 + n_ticks // every, _R_WIDTH))
+    n_rec = 0
+    record_sample(rec, n_rec, 0.0, x, mode, out, init.throttle)
+    n_rec += 1
     wall = 0.0
     for n in range(n_ticks):
         t_n = n * h_comm
@@ -160,10 +179,11 @@ def run_monolithic(cfg: Config, progress=None) -> SimResult:
             raise SimulationError(f"state became non-finite at t = {t_bad:.5f} s in subsystem '{name}' "
                                   "(try a smaller solver.step_s)")
         if (n + 1) % every == 0:
-            rows.append(sample_row((n + 1) * h_comm, x, mode, out, thr, plant))
+            record_sample(rec, n_rec, (n + 1) * h_comm, x, mode, out, thr)
+            n_rec += 1
         if progress is not None and n % max(1, n_ticks // 50) == 0:
             progress((n + 1) / n_ticks)
     if progress is not None:
         progress(1.0)
-    return SimResult(cfg.scenario.name, cfg.mount_mode, stack_rows(rows), wall_time_s=wall,
+    return SimResult(cfg.scenario.name, cfg.mount_mode, signals_from_records(rec[:n_rec], plant), wall_time_s=wall,
                      compile_time_s=compile_s)

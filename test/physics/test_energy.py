@@ -46,7 +46,7 @@ SUB = 2000  # steps per window (one sample of the energy per millisecond)
 
 
 def _config(damped: bool):
-    ov = ["gears.helical_overlap_ratio=1.0", f"solver.step_s={H}", f"cosim.waveform_samples={N_W}"]
+    ov = ["gears.helical_overlap_ratio=1.0", f"cosim.substep_s={H}", f"cosim.waveform_samples={N_W}"]
     if not damped:
         # mesh_damping_ratio must be > 0 (params.validate): 1e-300 is zero for every purpose
         ov += ["driveline.shaft_damping_ratio=0", "driveline.dmf_damping_n_m_s_per_rad=0",
