@@ -189,7 +189,9 @@ def test_loop_replays_again_until_stopped(ros_context, written_bag):
     col = Collector(ros_context, {"/vehicle/jerk": Vector3Stamped})
     col.on_count = lambda total: stop.set() if total >= 12 else None
     try:
-        n = replay(bag_dir, rate=0, loop=True, topics=["/vehicle/jerk"], context=ros_context,
+        # paced (100 messages/s): as fast as possible, a busy machine lets the publisher run more
+        # than the 1000-deep histories ahead of the subscriber before the stop lands
+        n = replay(bag_dir, rate=1.0, loop=True, topics=["/vehicle/jerk"], context=ros_context,
                    wait_for_subscribers=1, stop_event=stop)
         assert n >= 12
         col.wait_total(n)

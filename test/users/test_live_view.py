@@ -70,7 +70,7 @@ def test_bridge_streams_a_running_node_set(user_domain):
 
     def launch():
         if not handle:
-            handle.append(start("dummy", backend=TESTING, overrides=["scenario.duration_s=1.0"], record=False,
+            handle.append(start("dummy", backend=TESTING, overrides=["scenario.duration_s=3.0"], record=False,
                                 domain_id=user_domain, rtf=0.5, timeout_s=30.0))
 
     try:
