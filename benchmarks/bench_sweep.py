@@ -4,7 +4,9 @@
 
 Prints the wall time of one run (in-process, numba cache warm: load_config + run_monolithic),
 of one ``dct-mount-sim simulate`` process (interpreter start and imports included), of the
-3 x 3 sweep (``run_sweep``, spawned worker pool included), and the ratios. Target: sweep <
+3 x 3 sweep in-process (``run_sweep``, worker pool start included) and as a
+``dct-mount-sim sweep`` process, and the ratios: in-process sweep / in-process run, and sweep
+process / simulate process (like for like: what a user waits for). Target: sweep <
 10 x one run on 2 cores (ideal 9 / jobs plus the pool start-up). ``--quick`` shortens the
 simulated time for a smoke test (pytest). The machine's load average is printed too: on a
 shared machine the wall figures are only as good as the idle CPUs, so CPU times are measured
@@ -49,6 +51,17 @@ def one_cli(duration: float | None) -> float:
     return time.perf_counter() - t0
 
 
+def sweep_cli(duration: float | None) -> float:
+    cmd = [sys.executable, "-m", "dct_mount_sim.cli", "sweep", "start", "--quiet"]
+    for key, values in GRID.items():
+        cmd += ["--vary", f"{key}={','.join(values)}"]
+    if duration:
+        cmd += ["--set", f"scenario.duration_s={duration}"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     from dct_mount_sim.studies.runner import default_jobs
     from dct_mount_sim.studies.sweep import run_sweep
@@ -62,7 +75,8 @@ def main(argv=None) -> int:
     jobs = args.jobs or default_jobs()
     one_run(0.05)  # warm: imports, numba cache
     t_one, c_one = min(one_run(duration) for _ in range(1 if args.quick else 2))
-    t_cli = one_cli(duration)
+    t_cli = min(one_cli(duration) for _ in range(1 if args.quick else 2))
+    t_sweep_cli = min(sweep_cli(duration) for _ in range(1 if args.quick else 2))
     ov = [f"scenario.duration_s={duration}"] if duration else []
     t0, c0, k0 = time.perf_counter(), time.process_time(), children_cpu()
     res = run_sweep("start", GRID, jobs=jobs, overrides=ov, progress=False)
@@ -76,7 +90,9 @@ def main(argv=None) -> int:
     print(f"  one simulate process           {t_cli:7.2f} s")
     print(f"  3x3 sweep ({jobs} workers)        {t_sweep:7.2f} s   ({len(res.failed)} failed cases)")
     print(f"  ratio sweep / one run          {t_sweep / t_one:7.2f} x   (ideal {n / jobs:.1f} x, target < 10 x)")
-    print(f"  ratio sweep / one process      {t_sweep / t_cli:7.2f} x")
+    print(f"  3x3 sweep process (CLI)        {t_sweep_cli:7.2f} s")
+    print(f"  ratio sweep process / simulate process {t_sweep_cli / t_cli:7.2f} x   (what a user waits for; "
+          "target < 10 x)")
     print(f"  CPU: one run {c_one:.2f} s, sweep {c_sweep:.2f} s (workers incl. start-up); idle-core estimate "
           f"{c_sweep / jobs / c_one:.2f} x")
     return 0 if not res.failed else 1

@@ -119,9 +119,32 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _fork_is_safe() -> bool:
+    """Fork only a single-threaded parent without ROS (forking threads or DDS is unsafe)."""
+    import sys
+    import threading
+
+    return (sys.platform.startswith("linux") and threading.active_count() == 1
+            and "rclpy" not in sys.modules and "distributed" not in sys.modules)
+
+
+def warm_kernels() -> None:
+    """Load (or compile) the monolithic kernels in this process: a one-tick run of ``start``."""
+    from ..params import load_config
+    from ..solvers.monolithic import run_monolithic
+
+    run_monolithic(load_config("start", ["scenario.duration_s=0.001"]))
+
+
 def make_executor(jobs: int | None, n_tasks: int | None = None) -> cf.Executor:
-    """A spawn-context :class:`~concurrent.futures.ProcessPoolExecutor` with ``jobs`` workers
-    (capped at ``n_tasks``), or an :class:`InlineExecutor` for one job."""
+    """A :class:`~concurrent.futures.ProcessPoolExecutor` with ``jobs`` workers (capped at
+    ``n_tasks``), or an :class:`InlineExecutor` for one job.
+
+    Start method (docs/studies.md, "Parallel runs"): ``fork`` from a warm parent when that is
+    safe (Linux, one thread, no rclpy or dask.distributed loaded): the kernels are loaded once
+    here and every worker inherits them, so a worker starts in milliseconds instead of the
+    ~1 s a spawned interpreter needs for its imports and the numba cache. ``spawn`` otherwise.
+    """
     import multiprocessing
 
     n = default_jobs() if jobs is None else int(jobs)
@@ -129,6 +152,11 @@ def make_executor(jobs: int | None, n_tasks: int | None = None) -> cf.Executor:
         n = min(n, max(1, n_tasks))
     if n <= 1:
         return InlineExecutor()
+    if _fork_is_safe():
+        warm_kernels()
+        if _fork_is_safe():  # warming must not have started threads
+            return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
+                                          initializer=_worker_init)
     return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
                                   initializer=_worker_init)
 
