@@ -77,7 +77,7 @@ gears:
   pressure_angle_rad: {value: 0.349066, source: "assumption: 20 deg"}
   single_tooth_stiffness_n_per_m: {value: 1.0e+8, source: "NOTES.md: 1e8-3e8 N/m (ISO 6336); low end keeps the fastest mesh mode explicit-integrable"}
   contact_ratio: {value: 1.6, source: "assumption: typical spur/helical transverse contact ratio"}
-  helical_overlap_ratio: {value: 1.2, source: "assumption: DCT gears are helical; overlap smooths eq. (9) (docs/model.md)"}
+  helical_overlap_ratio: {value: 1.95, source: "assumption: DCT gears are helical, designed for an overlap ratio near 2 (an integer overlap cancels the mesh-stiffness fluctuation of eq. (9)); 1.95 leaves a residual fluctuation. 1.2 excited a ~100 Hz driveline vibration and clutch chatter at lock (docs/model.md)"}
   mesh_harmonics: {value: 3, source: "assumption: Fourier terms kept in eq. (9)"}
   mesh_damping_ratio: {value: 0.05, source: "assumption"}
 

@@ -12,7 +12,7 @@ controller:
   launch_start_s: 0.5
   launch_target_rpm: 1800.0
   launch_ramp_s: 1.0
-  clutch1_launch_force_n: 2150.0
+  clutch1_launch_force_n: 2450.0
   clutch_force_ramp_s: 0.8
   clutch_clamp_force_n: 4500.0
   clamp_ramp_s: 0.02

@@ -169,7 +169,7 @@ class ControllerParams:
     launch_ramp_s: float = 1.0
     launch_throttle_feedforward: float = 0.0
     launch_throttle_rise_s: float = 0.05
-    clutch1_launch_force_n: float = 2150.0
+    clutch1_launch_force_n: float = 2450.0
     clutch_force_ramp_s: float = 0.35
     clutch_clamp_force_n: float = 4500.0
     clamp_ramp_s: float = 0.1

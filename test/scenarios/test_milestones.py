@@ -61,9 +61,14 @@ def test_shift_completes_by_3_1s():
     ratio = g.ratios[1] * g.final_drive2_ratio
     tail = res.time > res.time[-1] - 0.3  # averaged over the remaining shuffle oscillation
     wheel = np.mean(s["vehicle_speed_m_s"][tail]) / 0.35
-    assert np.mean(s["engine_speed_rad_s"][tail]) == pytest.approx(wheel * ratio, rel=0.01)
-    assert np.mean(s["clutch2_disc_speed_rad_s"][tail]) == pytest.approx(np.mean(s["engine_speed_rad_s"][tail]),
-                                                                         rel=5e-3)
+    # 3 %: the tail holds a torque reversal (the launch PID takes the throttle back at 1800 rpm),
+    # so tyre slip and the half-shaft twist rate move the averages ~2 % apart; first gear would
+    # be 66 % off
+    assert np.mean(s["engine_speed_rad_s"][tail]) == pytest.approx(wheel * ratio, rel=0.03)
+    # clutch 2 locked: disc and drum turn together (the crank differs by the DMF twist rate,
+    # which the torque reversal makes non-zero on average)
+    assert np.all(s["clutch2_locked"][tail] > 0.5)
+    assert np.max(np.abs(s["clutch2_disc_speed_rad_s"][tail] - s["clutch_drum_speed_rad_s"][tail])) < 0.05
 
 
 def test_steady_state_initialisation():
