@@ -33,8 +33,14 @@ from .lockstep import StopRequest
 FOLLOW_DEFAULT = "/dct/clutch_command"
 BATCH = 64
 """Messages taken from one subscription per wake before the others get their turn."""
-PROGRESS_MIN_PERIOD_S = 0.002
-"""At most one progress heartbeat per this many wall seconds (plus one at each stop)."""
+PROGRESS_MIN_PERIOD_S = 0.01
+"""At most one progress heartbeat per this many wall seconds (plus one at each stop). Each
+heartbeat is a DDS publication (~15 % of the recorder's CPU at 2 ms); 10 ms is still a fraction
+of the lockstep lead (50 ticks = 50 ms at real time)."""
+DRAIN_PAUSE_S = 0.002
+"""After a wake that took messages, pause this long before waiting again, so that the next wake
+takes a batch: the recorder is a sink, its latency only matters against the lead bound, and
+every wake-up costs about as much as a message (docs/lockstep.md, "Recording cost")."""
 
 
 def _dispatch(sub, taken) -> None:
@@ -113,6 +119,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                 if last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S:
                     progress.publish(codec.encode(last_ns[0]))
                     sent_ns, sent_wall = last_ns[0], now
+                if ready:
+                    time.sleep(DRAIN_PAUSE_S)
                 ws.clear_entities()
                 for s in subs:
                     ws.add_subscription(s.handle)
