@@ -1,7 +1,9 @@
 """Co-simulation error against the communication step (prints a table; not a timed test).
 
 For each scenario and mount variant: the jerk metrics of the in-process co-simulation runner at
-H = 0.25, 0.5, 1, 2 ms relative to the monolithic solver with the same controller rate.
+H = 0.25, 0.5, 1, 2 ms relative to the monolithic solver with the same controller rate. The
+monolithic reference steps at 1e-5 s (its default 2e-5 s does not divide 0.25 ms; the two differ
+by at most 0.004 %, docs/solver.md), the co-simulation units at their default ``cosim.substep_s``.
 
     .venv/bin/python benchmarks/bench_cosim_error.py [--quick] [--scenarios start shift tip_in_out]
 """
@@ -32,7 +34,8 @@ def main(argv=None) -> int:
     for scen in scenarios:
         for no_mount in (False, True):
             for h, w in steps:
-                cfg = load_config(scen, extra + [f"cosim.h_comm_s={h}", f"cosim.waveform_samples={w}"],
+                cfg = load_config(scen, extra + [f"cosim.h_comm_s={h}", f"cosim.waveform_samples={w}",
+                                              "solver.step_s=1e-5"],
                                   no_mount=no_mount)
                 a = run_monolithic(cfg)
                 b = run_cosim(cfg)
