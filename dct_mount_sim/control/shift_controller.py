@@ -19,7 +19,8 @@ torque   (from ``shift_start_s``, ``shift_torque_phase_s`` long) clutch 1 releas
          ``clutch2_shift_force_n``: the two capacities add up to about the transmitted torque.
 inertia  the PID pulls the engine speed down a ramp to the clutch 2 disc speed (torque
          intervention) so that clutch 2 locks by ``shift_end_s - shift_lock_margin_s``;
-         after lock clutch 2 clamps and the PID holds the speed reached.
+         after lock clutch 2 clamps and the throttle of the lock instant is held (shift complete;
+         a speed loop holding the lock speed would close the throttle as the car speeds up).
 cruise   (no launch configured) throttle = base + pedal (``tip_throttle_high`` - base);
          the active clutch clamped.
 """
@@ -78,6 +79,7 @@ class LaunchShiftController:
         self.inertia_start = None
         self.clutch2_lock_time = None
         self.hold_throttle = None
+        self.hold_phase = None
         self.last_throttle = idle_throttle
 
     def update(self, t: float, m: Measurements) -> Commands:
@@ -138,10 +140,13 @@ class LaunchShiftController:
             # driver's tip-in at launch: a fast throttle rise the PID trims (raised cosine)
             s = (t - p.launch_start_s) / max(p.launch_throttle_rise_s, self.dt)
             ff = p.launch_throttle_feedforward * smooth_step(s)
-        if self.phase == "launch" and self.lock_time is not None:
-            # launch completed: hold the throttle of the lock instant (no speed loop fighting the shuffle mode)
-            if self.hold_throttle is None:
+        if (self.phase == "launch" and self.lock_time is not None) or self.phase == "geared2":
+            # launch or shift completed: hold the throttle of the lock instant. With the clutch
+            # locked the engine speed is the vehicle's times the ratio; a speed loop would fight
+            # the shuffle mode and, holding the lock speed, close the throttle as the car speeds up
+            if self.hold_throttle is None or (self.phase == "geared2" and self.hold_phase != "geared2"):
                 self.hold_throttle = self.last_throttle
+                self.hold_phase = self.phase
             thr = self.hold_throttle
         else:
             thr = min(1.0, max(0.0, self.pid.update(target - m.engine_speed_rad_s) + ff))
