@@ -16,7 +16,7 @@ engine:
       - [120.0, 150.0, 190.0, 230.0, 250.0, 250.0, 240.0, 220.0, 170.0]
     source: "assumption: mean-torque map of a 1.8 L turbo four-cylinder, rows = map_throttle, cols = map_speed_rpm"
   harmonic_orders: {value: [2.0, 4.0, 6.0], source: "paper eq. (1); four-cylinder firing orders"}
-  harmonic_amplitudes: {value: [1.0, 0.4, 0.15], source: "assumption, relative to mean torque (paper eq. (15) uses 1.3 for order 2 in M_x); docs/model.md"}
+  harmonic_amplitudes: {value: [1.3, 0.4, 0.15], source: "relative to mean torque; order 2 = 1.3 as in the paper eq. (15) (M_x), set for the 2026-12-15 calibration (was 1.0); orders 4, 6 assumption; docs/model.md"}
   harmonic_phases_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
   reciprocating_mass_kg: {value: 0.55, source: "assumption: piston, pin and rod share per cylinder"}
   crank_radius_m: {value: 0.0435, source: "NOTES.md: 43-44 mm for a 1.8 L four-cylinder"}
@@ -93,18 +93,18 @@ mount:
   stiffness_scale: {value: 1.0, source: "study key: scales every mount stiffness (Fig. 9)"}
   damping_scale: {value: 1.0, source: "study key: scales every mount damping (Fig. 9)"}
   left:
-    position_m: {value: [0.0, 0.42, 0.25], source: "assumption: transmission-side mount, above the CG"}
-    orientation_rad: {value: [0.0, 0.0, 0.0], source: "assumption: local axes = vehicle axes"}
+    position_m: {value: [-0.245, 0.303, 0.448], source: "calibrated 2026-12-15, stage 1 (tools/mount_geometry_search_bounded.py 25 3.5 24.5; docs/studies.md, Calibration record); was [0.0, 0.42, 0.25] (assumption: transmission-side mount, above the CG)"}
+    orientation_rad: {value: [0.000, 0.388, 1.324], source: "calibrated 2026-12-15, stage 1 (tools/mount_geometry_search_bounded.py 25 3.5 24.5; docs/studies.md, Calibration record); was [0.0, 0.0, 0.0] (assumption: local axes = vehicle axes)"}
     stiffness_n_per_m: {value: [130000.0, 530000.0, 400000.0], source: "Table A2 (N/mm x 1000)"}
     damping_n_s_per_m: {value: [400.0, 600.0, 500.0], source: "assumption"}
   right:
-    position_m: {value: [0.0, -0.40, 0.25], source: "assumption: engine-side mount, above the CG"}
-    orientation_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
+    position_m: {value: [0.065, -0.372, 0.438], source: "calibrated 2026-12-15, stage 1 (tools/mount_geometry_search_bounded.py 25 3.5 24.5; docs/studies.md, Calibration record); was [0.0, -0.40, 0.25] (assumption: engine-side mount, above the CG)"}
+    orientation_rad: {value: [0.000, -0.417, 0.924], source: "calibrated 2026-12-15, stage 1 (tools/mount_geometry_search_bounded.py 25 3.5 24.5; docs/studies.md, Calibration record); was [0.0, 0.0, 0.0] (assumption)"}
     stiffness_n_per_m: {value: [150000.0, 150000.0, 180000.0], source: "Table A2 (N/mm x 1000)"}
     damping_n_s_per_m: {value: [400.0, 300.0, 400.0], source: "assumption"}
   rear:
-    position_m: {value: [-0.35, 0.0, -0.10], source: "assumption: torque-rod (roll restrictor) below and behind the CG"}
-    orientation_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
+    position_m: {value: [-0.227, -0.028, -0.032], source: "calibrated 2026-12-15, stage 1 (tools/mount_geometry_search_bounded.py 25 3.5 24.5; docs/studies.md, Calibration record); was [-0.35, 0.0, -0.10] (assumption: torque-rod (roll restrictor) below and behind the CG)"}
+    orientation_rad: {value: [0.000, -0.199, 0.586], source: "calibrated 2026-12-15, stage 1 (tools/mount_geometry_search_bounded.py 25 3.5 24.5; docs/studies.md, Calibration record); was [0.0, 0.0, 0.0] (assumption)"}
     stiffness_n_per_m: {value: [190000.0, 10000.0, 10000.0], source: "Table A2 (N/mm x 1000)"}
     damping_n_s_per_m: {value: [500.0, 50.0, 50.0], source: "assumption"}
 

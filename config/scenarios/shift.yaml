@@ -13,7 +13,7 @@ controller:
   launch_target_rpm: 1800.0
   launch_ramp_s: 1.0
   clutch1_launch_force_n: 2450.0
-  clutch_force_ramp_s: 0.8
+  clutch_force_ramp_s: 0.583  # calibrated 2026-12-15, stage 2 (was 0.8; docs/studies.md, Calibration record)
   clutch_clamp_force_n: 4500.0
   clamp_ramp_s: 0.02
   speed_pid_kp: 0.02
