@@ -122,10 +122,10 @@ vehicle:
   gravity_m_per_s2: {value: 9.81, source: "constant"}
 
 solver:
-  step_s: {value: 2.0e-5, source: "monolithic RK4 step: convergence study, docs/solver.md (0.27 % of a 1e-6 s run)"}
+  step_s: {value: 2.0e-5, source: "monolithic RK4 step: convergence study, docs/solver.md (0.20 % of a 1e-6 s run)"}
   output_rate_hz: {value: 1000.0, source: "CSV/metrics sample rate"}
 
 cosim:
   h_comm_s: {value: 1.0e-3, source: "default communication step"}
-  substep_s: {value: 1.0e-5, source: "RK4 sub-step inside each co-simulation unit / node: convergence study, docs/solver.md (0.15 % of a 1e-6 s run)"}
+  substep_s: {value: 1.0e-5, source: "RK4 sub-step inside each co-simulation unit / node: convergence study, docs/solver.md (0.005 % of a 1e-6 s run)"}
   waveform_samples: {value: 21, source: "samples per window of waveform ports"}
