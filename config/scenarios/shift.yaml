@@ -16,14 +16,14 @@ controller:
   clutch_force_ramp_s: 0.583  # calibrated 2026-12-15, stage 2 (was 0.8; docs/studies.md, Calibration record)
   clutch_clamp_force_n: 4500.0
   clamp_ramp_s: 0.02
-  speed_pid_kp: 0.02
+  speed_pid_kp: 0.005  # 2026-12-15: was 0.02, which limit-cycled the throttle at h_comm 0.5 ms (docs/cosim.md)
   speed_pid_ki: 0.2
   speed_pid_kd: 0.0
   shift_start_s: 2.5
-  shift_torque_phase_s: 0.154  # calibrated 2026-12-15 (was 0.3; docs/studies.md, Calibration record)
+  shift_torque_phase_s: 0.197  # calibrated 2026-12-15 (was 0.3; docs/studies.md, Calibration record)
   shift_end_s: 3.1
-  shift_lock_margin_s: 0.064  # calibrated 2026-12-15 (was 0.05; docs/studies.md, Calibration record)
-  clutch2_shift_force_n: 1718.0  # calibrated 2026-12-15 (was 2400.0; docs/studies.md, Calibration record)
+  shift_lock_margin_s: 0.026  # calibrated 2026-12-15 (was 0.05; docs/studies.md, Calibration record)
+  clutch2_shift_force_n: 1608.0  # calibrated 2026-12-15 (was 2400.0; docs/studies.md, Calibration record)
 events:
   shift: [2.5, 3.1]
   after_shift: [3.1, 3.8]

@@ -15,7 +15,7 @@ controller:
   clutch_force_ramp_s: 0.583  # calibrated 2026-12-15, stage 2 (was 0.8; docs/studies.md, Calibration record)
   clutch_clamp_force_n: 4500.0
   clamp_ramp_s: 0.02
-  speed_pid_kp: 0.02
+  speed_pid_kp: 0.005  # 2026-12-15: was 0.02, which limit-cycled the throttle at h_comm 0.5 ms (docs/cosim.md)
   speed_pid_ki: 0.2
   speed_pid_kd: 0.0
   shift_start_s: -1.0

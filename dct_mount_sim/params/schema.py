@@ -173,7 +173,7 @@ class ControllerParams:
     clutch_force_ramp_s: float = 0.35
     clutch_clamp_force_n: float = 4500.0
     clamp_ramp_s: float = 0.1
-    speed_pid_kp: float = 0.02
+    speed_pid_kp: float = 0.005
     speed_pid_ki: float = 0.2
     speed_pid_kd: float = 0.0
     shift_start_s: float = -1.0
