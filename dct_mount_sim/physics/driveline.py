@@ -214,7 +214,7 @@ def clutch_torques_s(om3, om4, om8, tau3, tau4, tau8, fn1, fn2, lock1, lock2, di
 @njit(cache=True, inline="always", error_model="numpy")
 def chain_dynamics(th, io, om, vo, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, sign,
                    mt, tau):
-    """Torsional chain with the clutches (see :func:`driveline_accel`): ``tau`` (15,) receives the
+    """Torsional chain with the clutches (rotor accelerations ``tau[n] / inertia[n]``): ``tau`` (15,) receives the
     net rotor torques (the accelerations are ``tau[n] / inertia[n]``).
 
     Returns ``(t_hs, m_h, t_c1, t_c2)``.
@@ -236,17 +236,6 @@ def chain_dynamics(th, io, om, vo, t_engine, th_w, om_w, fn1, fn2, mode, dp, spr
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def rotor_torques(th, om, t_engine, th_w, om_w, slot1, slot2, dp, springs, st_a, st_k, gt, fd, tau):
-    """Fill ``tau`` (15,) with every torque on the rotors except the clutch torques [N m].
-
-    Returns the half-shaft torque [N m] (hub -> wheel, positive when driving).
-    """
-    mt = np.empty((4, gt.shape[2]))
-    active_meshes(gt, fd, slot1, slot2, mt)
-    return chain_torques(th, 0, om, 0, t_engine, th_w, om_w, dp, springs, st_a, st_k, mt, tau)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def clutch_torques(om, tau, fn1, fn2, mode, inertia, dp):
     """Clutch torques (drum -> disc) [N m] for the current modes (eqs. (4), (6))."""
     return clutch_torques_s(om[3], om[4], om[8], tau[3], tau[4], tau[8], fn1, fn2, mode[M_LOCK1] > 0.5,
@@ -254,32 +243,7 @@ def clutch_torques(om, tau, fn1, fn2, mode, inertia, dp):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def driveline_accel(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mode,
-                    dp, springs, st_a, st_k, inertia, sign, gt, fd, tau, alpha):
-    """Rotor accelerations ``alpha`` (15,) [rad/s^2] and the port quantities; ``tau`` (15,)
-    receives the net rotor torques.
-
-    Returns
-    -------
-    t_hs : float
-        Half-shaft torque [N m].
-    m_h : float
-        Moment of the rotors on the powertrain housing about the crank axis [N m].
-    t_c1, t_c2 : float
-        Clutch torques [N m].
-    """
-    mt = np.empty((4, gt.shape[2]))
-    active_meshes(gt, fd, slot1, slot2, mt)
-    t_hs, m_h, t1, t2 = chain_dynamics(th, 0, om, 0, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k,
-                                       inertia, sign, mt, tau)
-    for n in range(N_ROTORS):
-        alpha[n] = tau[n] / inertia[n]
-    return t_hs, m_h, t1, t2
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def update_clutch_modes(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mode,
-                        dp, springs, st_a, st_k, inertia, gt, fd, tau):
+def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
     """Lock / unlock the clutches after a step (hybrid transitions). Modifies ``mode``, ``om``.
 
     * slipping -> locked when the slip crossed zero (or is below tolerance) and the torque
@@ -287,16 +251,10 @@ def update_clutch_modes(th, om, t_engine, th_w, om_w, fn1, fn2, slot1, slot2, mo
       conserving angular momentum.
     * locked -> slipping when the needed torque exceeds the static capacity; the friction
       direction is that of the needed torque, so the transmitted torque is continuous.
+
+    ``mt`` holds the active mesh rows (:func:`active_meshes`); allocates nothing. ``tau`` (15,)
+    receives the rotor torques without the clutches.
     """
-    mt = np.empty((4, gt.shape[2]))
-    active_meshes(gt, fd, slot1, slot2, mt)
-    update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
-    """:func:`update_clutch_modes` with the active mesh rows ``mt`` (:func:`active_meshes`) given
-    (allocates nothing). ``tau`` (15,) receives the rotor torques without the clutches."""
     chain_torques(th, 0, om, 0, t_engine, th_w, om_w, dp, springs, st_a, st_k, mt, tau)
     fns = (fn1, fn2)
     for c in range(2):

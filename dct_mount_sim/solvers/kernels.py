@@ -37,7 +37,6 @@ from ..physics.driveline import (
     M_SLIP1,
     active_meshes,
     chain_dynamics,
-    update_clutch_modes,
     update_clutch_modes_mt,
 )
 from ..physics.engine import MAX_FOLDED_ORDER, _bracket, engine_torque_and_shake, fold_harmonics
@@ -182,26 +181,33 @@ def _track_slip(x, mode, dp):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
-    """The full hybrid update (:func:`update_clutch_modes`) at the state ``x``."""
+    """The full hybrid update (:func:`~dct_mount_sim.physics.driveline.update_clutch_modes_mt`) at the state ``x``."""
     update_clutch_modes_mt(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia,
                            mt, tau)
 
 
-@njit(cache=True, error_model="numpy")
-def clutch_mode_check(x, t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode, tc1, tc2,
-                      dp, springs, st_a, st_k, inertia, gt, fd, tau):
-    """After a step: cheap test whether a clutch may change mode; full update only then.
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_stage_state(x, k, st, n, h, xt):
+    """State ``xt[:n]`` at which RK4 stage ``st`` (0-3) is evaluated, from ``x`` and the stage
+    derivatives ``k`` stored stage after stage (``k[(st - 1) n:st n]`` the previous one);
+    returns the stage's time offset [s] (0, h/2, h/2, h)."""
+    if st == 0:
+        for i in range(n):
+            xt[i] = x[i]
+        return 0.0
+    c = 0.5 * h if st < 3 else h
+    o = (st - 1) * n
+    for i in range(n):
+        xt[i] = x[i] + c * k[o + i]
+    return c
 
-    ``x`` starts with the 15 rotor angles and 15 speeds; ``tc1, tc2`` are the clutch torques
-    of the last stage evaluation; ``t_e`` the engine torque and ``th_w, om_w`` the wheel
-    angle and speed at the end of the step. (The window kernels inline the same two steps and
-    evaluate ``t_e`` only when the full update runs.)
-    """
-    if _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
-        update_clutch_modes(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, slot1, slot2, mode,
-                            dp, springs, st_a, st_k, inertia, gt, fd, tau)
-    else:
-        _track_slip(x, mode, dp)
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_update(x, k, n, h):
+    """RK4 step ``x[:n] += h/6 (k1 + 2 k2 + 2 k3 + k4)`` from the stage derivatives ``k``."""
+    sixth = h / 6.0
+    for i in range(n):
+        x[i] += sixth * (k[i] + 2.0 * k[n + i] + 2.0 * k[2 * n + i] + k[3 * n + i])
 
 
 # --- per-call setup (allocating; the window loops allocate nothing) ------------------------------
@@ -292,26 +298,16 @@ def _advance_monolithic(x, n_sub, h, throttle, fn1, fn2, mode, ep, mthr, mspd, m
     n_stages = k.shape[0] // NX  # 4, from a shape so that LLVM cannot unroll the stage loop
     thr_i, thr_a = _bracket(mthr, throttle)
     rw = vp[V_RW]
-    half = 0.5 * h
-    sixth = h / 6.0
     for _ in range(n_sub):
         tc1 = 0.0
         tc2 = 0.0
         for st in range(n_stages):
-            if st == 0:
-                for i in range(NX):
-                    xt[i] = x[i]
-            else:
-                c = half if st < 3 else h
-                o = (st - 1) * NX
-                for i in range(NX):
-                    xt[i] = x[i] + c * k[o + i]
+            _rk4_stage_state(x, k, st, NX, h, xt)
             r = _coupled_rhs(xt, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k,
                              inertia, inv_i, sign, mt, tq, vp, e_crank, mm, k, st * NX)
             tc1 = r[3]
             tc2 = r[4]
-        for i in range(NX):
-            x[i] += sixth * (k[i] + 2.0 * k[NX + i] + 2.0 * k[2 * NX + i] + k[3 * NX + i])
+        _rk4_update(x, k, NX, h)
         if _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
             t_e = _engine_torque_nc(x[0], x[15], thr_i, thr_a, ep, hc, kmax, mspd, mtq)
             th_w, om_w = _wheel_rel_housing(x, vp, e_crank)
@@ -375,22 +371,11 @@ def _advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, 
     n = N_DL
     n_stages = k.shape[0] // n  # 4 (see _advance_monolithic)
     every = n_sub // (n_w - 1)
-    half = 0.5 * h
-    sixth = h / 6.0
     t = 0.0
     for s in range(n_sub + 1):
         r = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         for st in range(n_stages):
-            if st == 0:
-                for i in range(n):
-                    xt[i] = xd[i]
-                tt = t
-            else:
-                c = half if st < 3 else h
-                tt = t + c
-                o = (st - 1) * n
-                for i in range(n):
-                    xt[i] = xd[i] + c * k[o + i]
+            tt = t + _rk4_stage_state(xd, k, st, n, h, xt)
             r = _driveline_stage(xt, tt, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
                                  inertia, inv_i, sign, mt, tq, k, st * n)
             if st == 0:
@@ -406,8 +391,7 @@ def _advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, 
         if s == n_sub:
             _store9(r, out)
             break
-        for i in range(n):
-            xd[i] += sixth * (k[i] + 2.0 * k[n + i] + 2.0 * k[2 * n + i] + k[3 * n + i])
+        _rk4_update(xd, k, n, h)
         # r: the last stage, at the step end (t_e from the waveform, the wheel extrapolated)
         if _mode_change_possible(xd, fn1, fn2, mode, r[2], r[3], dp):
             _update_modes(xd, r[4], r[9], r[6], fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
@@ -456,26 +440,14 @@ def _advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c1
     n = N_MV
     n_stages = k.shape[0] // n  # 4 (see _advance_monolithic)
     rw = vp[V_RW]
-    half = 0.5 * h
-    sixth = h / 6.0
     t = 0.0
     for _ in range(n_sub):
         for st in range(n_stages):
-            if st == 0:
-                tt = t
-                for i in range(n):
-                    xt[i] = xm[i]
-            else:
-                c = half if st < 3 else h
-                tt = t + c
-                o = (st - 1) * n
-                for i in range(n):
-                    xt[i] = xm[i] + c * k[o + i]
+            tt = t + _rk4_stage_state(xm, k, st, n, h, xt)
             t_hs = _half_shaft_from_hub(xt, tt, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
             mount_vehicle_fast(xt, 0, t_hs, _wave(reaction_wave, 3 * n_w, n_w, tt, h_comm),
                                _wave(shake_wave, 0, n_w, tt, h_comm), vp, mm, k, st * n)
-        for i in range(n):
-            xm[i] += sixth * (k[i] + 2.0 * k[n + i] + 2.0 * k[2 * n + i] + k[3 * n + i])
+        _rk4_update(xm, k, n, h)
         t += h
     t_hs = _half_shaft_from_hub(xm, h_comm, reaction_wave, n_w, h_comm, k10, c10, rw, e_crank)
     m_h = reaction_wave[4 * n_w - 1]
