@@ -65,7 +65,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     codec = cdr.JointStateCodec(("recorder",), (0, 0, 0))
     follow = node.resolve_topic_name(follow_topic)
     last_ns = [0]
-    newest_any = [0]  # newest header stamp seen on any node-stamped topic (ns)
+    newest_raw = {}  # topic -> last message taken on a node-stamped topic (header stamp first)
     stamped_topics = {node.resolve_topic_name(t) for t in T.recorded_topics()
                       if t not in (T.CLOCK_TOPIC, T.STATUS_TOPIC)}
     progress.publish(codec.encode(0))  # present: sim_clock may grant tick 0
@@ -117,16 +117,17 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                                 clock.set_ros_time_override(Time(nanoseconds=ns))
                         elif is_time_source(s):
                             continue  # time comes from the followed topic (finer than /clock)
-                        elif s.raw and s.topic_name in stamped_topics and len(taken[0]) >= 12:
-                            newest_any[0] = max(newest_any[0], cdr.decode_stamp(taken[0]))
+                        elif s.raw and s.topic_name in stamped_topics:
+                            newest_raw[s.topic_name] = taken[0]  # decoded only when idle (below)
                         _dispatch(s, taken)
                 now = time.monotonic()
-                if not ready and newest_any[0] > last_ns[0]:
+                if not ready and newest_raw:
                     # idle for a whole wait (0.1 s) with everything taken, but the followed topic
-                    # lags (e.g. an external controller discovered after it had published its
+                    # may lag (e.g. an external controller discovered after it had published its
                     # first ticks, volatile for us): the recorder is not behind, so report the
                     # newest stamp it holds on any topic instead of holding the run at that tick
-                    last_ns[0] = newest_any[0]
+                    newest = max((cdr.decode_stamp(b) for b in newest_raw.values() if len(b) >= 12), default=0)
+                    last_ns[0] = max(last_ns[0], newest)
                 if last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S:
                     progress.publish(codec.encode(last_ns[0]))
                     sent_ns, sent_wall = last_ns[0], now
