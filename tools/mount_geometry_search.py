@@ -80,21 +80,37 @@ def unpack(x):
     return pos, ori
 
 
-def main():
-    f0 = float(sys.argv[1]) if len(sys.argv) > 1 else 28.0
+def modes_hz(kk):
+    """The six natural frequencies [Hz] of the powertrain on stiffness ``kk`` (fixed body)."""
+    return np.sqrt(np.clip(eigh(kk, MASS, eigvals_only=True), 0, None)) / (2 * np.pi)
+
+
+def search(f0, c_scale, band=None, maxiter=60, tol=1e-6):
+    """Differential evolution (seed 1) over positions and orientations: maximise the linear
+    |body jerk / housing moment| at ``f0`` Hz with the dampings x ``c_scale``, every mount within
+    0.6 m of the CG and, with ``band = (lo, hi)`` Hz, every mode inside it (penalty).
+    Returns (positions (3, 3) [m], orientations (3, 3) [rad], cost, modes [Hz])."""
 
     def cost(x):
         pos, ori = unpack(x)
         pen = 100.0 * np.sum(np.clip(np.linalg.norm(pos, axis=1) - 0.6, 0, None))
-        kk, cc = matrices(pos, ori, 1.0, 0.2)
+        kk, cc = matrices(pos, ori, 1.0, c_scale)
+        if band is not None:
+            fr = modes_hz(kk)
+            pen += 10.0 * (max(0.0, band[0] - fr[0]) + max(0.0, fr[-1] - band[1]))
         return -np.log(jerk_per_housing_moment(kk, cc, [f0])[0]) + pen
 
-    r = differential_evolution(cost, list(zip(LO, HI, strict=True)), seed=1, maxiter=60, popsize=12, tol=1e-6,
+    r = differential_evolution(cost, list(zip(LO, HI, strict=True)), seed=1, maxiter=maxiter, popsize=12, tol=tol,
                                polish=False)
     pos, ori = unpack(r.x)
     kk, _ = matrices(pos, ori)
-    modes = np.sqrt(np.clip(eigh(kk, MASS, eigvals_only=True), 0, None)) / (2 * np.pi)
-    print(f"F0 {f0} Hz: |jerk/M_h| = {np.exp(-r.fun):.3f} m/s^3 per N m; modes {np.round(modes, 1).tolist()} Hz; "
+    return pos, ori, r.fun, modes_hz(kk)
+
+
+def main():
+    f0 = float(sys.argv[1]) if len(sys.argv) > 1 else 28.0
+    pos, ori, fun, modes = search(f0, 0.2)
+    print(f"F0 {f0} Hz: |jerk/M_h| = {np.exp(-fun):.3f} m/s^3 per N m; modes {np.round(modes, 1).tolist()} Hz; "
           f"|p| {np.round(np.linalg.norm(pos, axis=1), 3).tolist()} m")
     for i, n in enumerate(mm.MOUNT_NAMES):
         print(f"--set 'mount.{n}.position_m=[{','.join(f'{v:.3f}' for v in pos[i])}]' "
