@@ -57,3 +57,24 @@ def test_fraction_values():
 def test_unknown_scenario():
     with pytest.raises(ConfigError, match="unknown scenario 'nope'"):
         load_config("nope")
+
+
+@pytest.mark.parametrize("override, fragment", [
+    ("mount.left.stiffness_n_per_m=[-1,2,3]", "mount.left.stiffness_n_per_m: must be > 0"),
+    ("driveline.k10_n_m_per_rad=-5", "driveline.k10_n_m_per_rad: must be > 0"),
+])
+def test_negative_stiffness_rejected(override, fragment):
+    with pytest.raises(ConfigError, match=fragment):
+        load_config("start", [override])
+
+
+def test_misspelled_key_in_vehicle_yaml(tmp_path):
+    from dct_mount_sim.params.loader import config_dir
+
+    text = (config_dir() / "vehicle.yaml").read_text().replace("  body_mass_kg:", "  body_mas_kg:", 1)
+    path = tmp_path / "vehicle.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_config("start", vehicle_path=str(path))
+    assert "body_mas_kg" in str(err.value) and "unknown key" in str(err.value)
+    assert "\n" not in str(err.value)
