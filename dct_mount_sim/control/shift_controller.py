@@ -144,7 +144,7 @@ class LaunchShiftController:
             # launch or shift completed: hold the throttle of the lock instant. With the clutch
             # locked the engine speed is the vehicle's times the ratio; a speed loop would fight
             # the shuffle mode and, holding the lock speed, close the throttle as the car speeds up
-            if self.hold_throttle is None or (self.phase == "geared2" and self.hold_phase != "geared2"):
+            if self.hold_phase != self.phase:  # first step of this hold
                 self.hold_throttle = self.last_throttle
                 self.hold_phase = self.phase
             thr = self.hold_throttle

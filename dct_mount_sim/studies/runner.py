@@ -140,7 +140,7 @@ def make_executor(jobs: int | None, n_tasks: int | None = None) -> cf.Executor:
     """A :class:`~concurrent.futures.ProcessPoolExecutor` with ``jobs`` workers (capped at
     ``n_tasks``), or an :class:`InlineExecutor` for one job.
 
-    Start method (docs/studies.md, "Parallel runs"): ``fork`` from a warm parent when that is
+    Start method (docs/studies.md, sweep, "Parallel"): ``fork`` from a warm parent when that is
     safe (Linux, one thread, no rclpy or dask.distributed loaded): the kernels are loaded once
     here and every worker inherits them, so a worker starts in milliseconds instead of the
     ~1 s a spawned interpreter needs for its imports and the numba cache. ``spawn`` otherwise.
