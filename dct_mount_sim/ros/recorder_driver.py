@@ -37,6 +37,9 @@ PROGRESS_MIN_PERIOD_S = 0.01
 """At most one progress heartbeat per this many wall seconds (plus one at each stop). Each
 heartbeat is a DDS publication (~15 % of the recorder's CPU at 2 ms); 10 ms is still a fraction
 of the lockstep lead (50 ticks = 50 ms at real time)."""
+PROGRESS_REPEAT_S = 0.3
+"""While idle, repeat the last heartbeat after this many wall seconds (as a blocked participant
+does): sim_clock ignores a repeated stamp, so this only matters when an earlier heartbeat was lost."""
 DRAIN_PAUSE_S = 0.002
 """After a wake that took messages, pause this long before waiting again, so that the next wake
 takes a batch: the recorder is a sink, its latency only matters against the lead bound, and
@@ -128,7 +131,10 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                     # newest stamp it holds on any topic instead of holding the run at that tick
                     newest = max((cdr.decode_stamp(b) for b in newest_raw.values() if len(b) >= 12), default=0)
                     last_ns[0] = max(last_ns[0], newest)
-                if last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S:
+                if (last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S) or (
+                        not ready and now - sent_wall >= PROGRESS_REPEAT_S):
+                    # the repeat while idle: a heartbeat is one reliable sample, and one that
+                    # never reached sim_clock would otherwise hold the run at that tick for good
                     progress.publish(codec.encode(last_ns[0]))
                     sent_ns, sent_wall = last_ns[0], now
                 if ready:
