@@ -20,10 +20,10 @@ controller:
   speed_pid_ki: 0.2
   speed_pid_kd: 0.0
   shift_start_s: 2.5
-  shift_torque_phase_s: 0.197  # calibrated 2026-12-15 (was 0.3; docs/studies.md, Calibration record)
+  shift_torque_phase_s: 0.217093  # calibrated 2026-12-15, session 3 (session 2: 0.197, before: 0.3; docs/studies.md, Calibration record)
   shift_end_s: 3.1
-  shift_lock_margin_s: 0.026  # calibrated 2026-12-15 (was 0.05; docs/studies.md, Calibration record)
-  clutch2_shift_force_n: 1608.0  # calibrated 2026-12-15 (was 2400.0; docs/studies.md, Calibration record)
+  shift_lock_margin_s: 0.0232847  # calibrated 2026-12-15, session 3 (session 2: 0.026, before: 0.05; docs/studies.md, Calibration record)
+  clutch2_shift_force_n: 1525.55  # calibrated 2026-12-15, session 3 (session 2: 1608, before: 2400; docs/studies.md, Calibration record)
 events:
   shift: [2.5, 3.1]
   after_shift: [3.1, 3.8]
