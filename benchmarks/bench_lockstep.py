@@ -103,6 +103,7 @@ def main(argv=None) -> int:
     if not args.quick:
         r("real, single-process, recording", single_process=True, record=True)
         r("real, multi-process, recording, human topics every 10 ticks", record=True, human_period_ticks=10)
+        r("real, multi-process, recording, human messages in bursts of 25 ticks", record=True, human_burst_ticks=25)
         r("floor, single-process, no recording", backend=TESTING, single_process=True)
         r("floor, multi-process, clock-gated (lead 1, /clock every tick)", backend=TESTING, lead_ticks=1,
           clock_period_ticks=1)

@@ -41,6 +41,9 @@ def add_launch_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.add_argument("--clock-period-ticks", type=int, default=10, help="publish /clock every N ticks")
     parser.add_argument("--human-period-ticks", type=int, default=1,
                         help="publish the human-facing topics every N ticks (default 1)")
+    parser.add_argument("--human-burst-ticks", type=int, default=1,
+                        help="publish the human-facing messages of N ticks together (default 1; "
+                             "faster recording, log times up to N ticks late: docs/lockstep.md)")
     parser.add_argument("--backend", default="dct_mount_sim", help=argparse.SUPPRESS)
     parser.add_argument("--json", dest="json_path", default=None, metavar="FILE",
                         help="write the run result JSON (scenario, mount, sim/wall time, metrics, rtf, recording)")
@@ -57,7 +60,8 @@ def run_launch(args: argparse.Namespace) -> int:
                        timeout_s=args.timeout_s, record=not args.no_record, backend=args.backend,
                        vehicle_config=args.vehicle_config, h_comm_s=args.h_comm_s,
                        lead_ticks=args.lead_ticks, clock_period_ticks=args.clock_period_ticks,
-                       human_period_ticks=args.human_period_ticks, keep_run_dir=args.keep_run_dir)
+                       human_period_ticks=args.human_period_ticks, human_burst_ticks=args.human_burst_ticks,
+                       keep_run_dir=args.keep_run_dir)
     except LaunchError as exc:
         print(f"dct-mount-sim launch: {exc}", file=sys.stderr)
         return EXIT_CONFIG

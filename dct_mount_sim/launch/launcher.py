@@ -396,6 +396,7 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
           discovery: str = "localhost", timeout_s: float = 10.0, *, record: bool = True,
           backend: str = B.DEFAULT_BACKEND, vehicle_config: str = "", h_comm_s: float = 0.0,
           lead_ticks: int = 50, clock_period_ticks: int = 10, human_period_ticks: int = 1,
+          human_burst_ticks: int = 1,
           loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags", record_pace: bool = True,
           command_status: bool | None = None,
           python: str | None = None) -> LaunchHandle:
@@ -428,6 +429,9 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
         Start the recorder.
     backend, vehicle_config, h_comm_s, lead_ticks, clock_period_ticks, human_period_ticks, loop
         Node parameters (see ``docs/interfaces.md``).
+    human_burst_ticks : int
+        Node parameter ``human_burst_ticks`` of the participants: the human-facing messages of that
+        many ticks are published together (faster recording, later log times; docs/lockstep.md).
     command_status : bool, optional
         Participants report rejected / stale / wrong-frame inputs on /sim/status (node
         parameter ``command_status``; None = the node default).
@@ -462,6 +466,8 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
                           f"({lead_ticks}) <= {T.PORT_QOS_DEPTH // 2}")
     if human_period_ticks < 1:
         raise LaunchError(f"human_period_ticks: must be >= 1, got {human_period_ticks}")
+    if not 1 <= human_burst_ticks <= T.HUMAN_QOS_DEPTH // 20:
+        raise LaunchError(f"human_burst_ticks: must be in 1..{T.HUMAN_QOS_DEPTH // 20}, got {human_burst_ticks}")
     if loop not in ("waitset", "executor", "events"):
         raise LaunchError(f"loop: must be waitset, executor or events, got '{loop}'")
     domain = default_domain_id() if domain_id is None else int(domain_id)
@@ -504,6 +510,7 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
     if vehicle_config:
         common["vehicle_config"] = str(Path(vehicle_config).resolve())
     per_node = {u: {"results_dir": str(results_dir), "human_period_ticks": int(human_period_ticks),
+                    "human_burst_ticks": int(human_burst_ticks),
                     "human_topics": "always" if record else "auto", "wait_for_recorder": bool(record)}
                 for u in B.UNIT_NAMES if u not in without}
     if command_status is not None:

@@ -68,6 +68,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     codec = cdr.JointStateCodec(("recorder",), (0, 0, 0))
     follow = node.resolve_topic_name(follow_topic)
     last_ns = [0]
+    override_ns = [0]  # the clock's ROS time override (log time under sim time)
     newest_raw = {}  # topic -> last message taken on a node-stamped topic (header stamp first)
     stamped_topics = {node.resolve_topic_name(t) for t in T.recorded_topics()
                       if t not in (T.CLOCK_TOPIC, T.STATUS_TOPIC)}
@@ -86,6 +87,19 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     for s in [s for s in node.subscriptions if is_time_source(s)]:
         node.destroy_subscription(s)
     subs = list(node.subscriptions)
+
+    def plan(subs):
+        """Per subscription (sub, handle, msg_type, raw, topic, kind, recorded): the property
+        lookups done once (each costs a call into rclpy's C layer)."""
+        recorded = {id(sub): t for t, sub in getattr(node, "_subs", {}).items()}
+        out = []
+        for s in subs:
+            topic = s.topic_name
+            kind = ("follow" if topic == follow and s.raw else "time" if is_time_source(s)
+                    else "stamped" if s.raw and topic in stamped_topics else "other")
+            out.append((s, s.handle, s.msg_type, s.raw, topic, kind, recorded.get(id(s)) == topic))
+        return out
+
     while stop.signum is None and node.context.ok():
         now = time.monotonic()
         if now >= next_housekeeping or len(node.subscriptions) != len(subs):
@@ -93,6 +107,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                 executor.spin_once(timeout_sec=0.0)
             subs = list(node.subscriptions)
             next_housekeeping = time.monotonic() + 0.25
+        entries = plan(subs)
+        sim_time = clock.ros_time_is_active
         with ExitStack() as stack:
             for s in subs:
                 stack.enter_context(s.handle)
@@ -106,23 +122,28 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                 ready = set(ws.get_ready_entities("subscription"))
                 # every ready subscription gets up to BATCH messages, then the wait set is
                 # refreshed (returns at once while anything is ready): no topic can starve
-                for s in subs:
-                    if s.handle.pointer not in ready:
+                for s, handle, msg_type, raw, topic, kind, recorded in entries:
+                    if handle.pointer not in ready:
                         continue
                     for _ in range(BATCH):
-                        taken = s.handle.take_message(s.msg_type, s.raw)
+                        taken = handle.take_message(msg_type, raw)
                         if taken is None:
                             break
-                        if s.topic_name == follow and s.raw:
+                        if kind == "follow":
                             ns = cdr.decode_stamp(taken[0])
                             if ns > last_ns[0]:
-                                last_ns[0] = ns
+                                last_ns[0] = override_ns[0] = ns
                                 clock.set_ros_time_override(Time(nanoseconds=ns))
-                        elif is_time_source(s):
+                        elif kind == "time":
                             continue  # time comes from the followed topic (finer than /clock)
-                        elif s.raw and s.topic_name in stamped_topics:
-                            newest_raw[s.topic_name] = taken[0]  # decoded only when idle (below)
-                        _dispatch(s, taken)
+                        elif kind == "stamped":
+                            newest_raw[topic] = taken[0]  # decoded only when idle (below)
+                        if recorded:
+                            # = the subscription callback with the clock's now(): the override
+                            # under sim time, the system time otherwise
+                            node.record(topic, taken[0], taken[1], override_ns[0] if sim_time else time.time_ns())
+                        else:
+                            _dispatch(s, taken)
                 now = time.monotonic()
                 if not ready and newest_raw:
                     # idle for a whole wait (0.1 s) with everything taken, but the followed topic

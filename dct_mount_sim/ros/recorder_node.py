@@ -205,7 +205,11 @@ class Recorder(Node):
 
     # ------------------------------------------------------------- callback
     def _on_message(self, topic: str, data: bytes, info) -> None:
-        log_ns = self.get_clock().now().nanoseconds
+        self.record(topic, data, info, self.get_clock().now().nanoseconds)
+
+    def record(self, topic: str, data: bytes, info, log_ns: int) -> None:
+        """Write one taken message of ``topic`` (CDR ``data``, rclpy message ``info``) at log time
+        ``log_ns`` [ns]: what the subscription callback does with the node clock's time."""
         pub_ns = 0
         if isinstance(info, dict):
             pub_ns = int(info.get("source_timestamp") or 0)

@@ -73,3 +73,28 @@ def test_launch_cli_records_and_writes_json(domain_id, tmp_path):
     assert info["topics"]["/vehicle/jerk"]["count"] == n
     assert info["topics"]["/dct/clutch_command"]["count"] == n
     assert info["topics"]["/clock"]["count"] >= 1
+
+
+def test_human_bursts_record_the_same_messages(domain_id, tmp_path):
+    """``human_burst_ticks`` 7 (not a divisor of the tick count): the bag holds, per human-facing
+    topic, the same CDR payloads in the same order as with bursts off; only log times may differ."""
+    from dct_mount_sim.recording.bag_reader import BagReader
+    from dct_mount_sim.ros import topics as T
+
+    payloads = {}
+    for burst in (1, 7):
+        h = start("start", overrides=["scenario.duration_s=0.05"], record=True,
+                  record_dir=str(tmp_path / f"bag{burst}"), domain_id=domain_id, timeout_s=60.0,
+                  human_burst_ticks=burst)
+        assert wait_or_stop(h, 240) == 0, h.error
+        assert h.result["recording_complete"] is True, h.result.get("recording_missing")
+        with BagReader(h.recording_path) as bag:
+            human = [t.topic for t in T.HUMAN_TOPICS]
+            got = {}
+            for m in bag.messages(human, raw=True):
+                got.setdefault(m.topic, []).append(m.data)
+        payloads[burst] = got
+    assert set(payloads[1]) == {t.topic for t in T.HUMAN_TOPICS}
+    for topic, msgs in payloads[1].items():
+        assert len(msgs) == 52, topic  # 51 ticks (duration/H + 1) plus the initial outputs
+        assert payloads[7][topic] == msgs, topic

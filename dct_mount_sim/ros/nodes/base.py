@@ -45,6 +45,8 @@ PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
     "results_dir": ("", "write <results_dir>/<unit>.npz (all output ports, every tick) at the end"),
     "human_period_ticks": (1, "publish the human-facing topics every this many ticks"),
     "human_topics": ("auto", "human-facing topics: auto (only while someone subscribes) | always | off"),
+    "human_burst_ticks": (1, "hold the human-facing messages of this many ticks and publish them together "
+                             "(same messages, same stamps; fewer wake-ups of the subscribers)"),
     "command_status": (True, "publish 'commands/<unit>' on /sim/status: rejected inputs (unit count), stale "
                               "stamps, wrong frame ids (when a count changes, at most every 0.5 s, and at exit)"),
     "wait_for_recorder": (False, "before the initial outputs, wait (up to timeout_s) until every recorded "
@@ -137,6 +139,9 @@ class ParticipantNode(Node):
             raise ParamError(f"human_topics: must be auto, always or off, got '{self.params['human_topics']}'")
         if self.params["human_period_ticks"] < 1:
             raise ParamError(f"human_period_ticks: must be >= 1, got {self.params['human_period_ticks']}")
+        if not 1 <= self.params["human_burst_ticks"] <= T.HUMAN_QOS_DEPTH // 20:
+            raise ParamError(f"human_burst_ticks: must be in 1..{T.HUMAN_QOS_DEPTH // 20}, "
+                             f"got {self.params['human_burst_ticks']}")
         self.config, self.units, self.n_ticks = load_backend(self.params)
         if self.UNIT not in self.units:
             raise ParamError(f"backend '{self.params['backend']}' has no unit '{self.UNIT}'")
@@ -156,6 +161,7 @@ class ParticipantNode(Node):
                 raise ParamError(f"{key}: must be a topic name, got '{topic}'")
         self.topic_names = {k.split(".", 1)[1]: t for k, t in names.items()}
         self._human_pubs = []
+        self._human_pending = []  # (publisher, CDR bytes) held for the burst (human_burst_ticks)
         mode = self.params["human_topics"]
         if mode != "off":
             self.make_human()
@@ -164,11 +170,18 @@ class ParticipantNode(Node):
         active = [mode == "always"]
         pubs = self._human_pubs
 
+        burst = self.params["human_burst_ticks"]
+        pending = self._human_pending
+
         def on_outputs(k, out):
             if mode == "auto" and k % 100 == 0:  # re-check for subscribers every 100 ticks
                 active[0] = any(p.get_subscription_count() > 0 for p in pubs)
             if active[0] and (k % period == 0 or k == n_last):
                 self.publish_human(k, out)
+            if pending and (k % burst == burst - 1 or k == n_last):
+                for pub, data in pending:
+                    pub.publish(data)
+                pending.clear()
 
         self.participant = L.Participant(
             self, self.UNIT, self.config, self.units, self.n_ticks, timeout_s=self.params["timeout_s"],
@@ -244,17 +257,35 @@ class ParticipantNode(Node):
         return lambda: all(p.get_subscription_count() >= n for p, n in needs)
 
     def human_publisher(self, key: str):
-        """Publisher of human-facing topic ``key`` (name from parameter ``topics.<key>``)."""
+        """Publisher of human-facing topic ``key`` (name from parameter ``topics.<key>``).
+
+        Returns an object whose ``publish(data)`` takes the CDR bytes of one message: published at
+        once with ``human_burst_ticks`` 1, else held and published in order with the rest of the
+        burst (at the burst's last tick and at the run's last tick)."""
         h = T.HUMAN_BY_KEY[key]
         pub = self.create_publisher(T.message_class(h.type_name), self.topic_names[key], T.human_qos())
         self._human_pubs.append(pub)
-        return pub
+        if self.params["human_burst_ticks"] == 1:
+            return pub
+        return _HeldPublisher(pub, self._human_pending)
 
     def make_human(self) -> None:
         """Create the human-facing publishers (none by default)."""
 
     def publish_human(self, k: int, outputs: dict) -> None:
         """Publish the human-facing topics for stamp ``k * h`` (nothing by default)."""
+
+
+class _HeldPublisher:
+    """``publish(data)`` appends ``(publisher, data)`` to a shared list that the node flushes."""
+
+    __slots__ = ("_pub", "_pending")
+
+    def __init__(self, pub, pending: list):
+        self._pub, self._pending = pub, pending
+
+    def publish(self, data: bytes) -> None:
+        self._pending.append((self._pub, data))
 
 
 def run_main(factories, args=None, what: str = "") -> int:
