@@ -31,6 +31,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 
 from . import msgdefs
 from .bag_reader import BagReader
@@ -259,6 +260,11 @@ def run_replay(args: argparse.Namespace) -> int:
         for s in (signal.SIGINT, signal.SIGTERM):
             previous[s] = signal.signal(s, lambda _n, _f: stop.set())
     ctx = Context()
+    shown = warnings.catch_warnings()
+    shown.__enter__()
+    # a truncated bag plays its readable part: say so in one line, not Python's warning format
+    warnings.showwarning = lambda message, category, *_a, **_k: print(
+        f"replay: warning: {message}", file=sys.stderr, flush=True)
     try:
         rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
         count = replay(
@@ -280,6 +286,7 @@ def run_replay(args: argparse.Namespace) -> int:
         print(f"replay: {exc}", file=sys.stderr)
         return 1
     finally:
+        shown.__exit__(None, None, None)
         rclpy.try_shutdown(context=ctx)
         for s, h in previous.items():
             signal.signal(s, h)
