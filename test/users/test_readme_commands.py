@@ -117,6 +117,28 @@ def _blocks_to_run():
     return out
 
 
+def _describe_process_group(pgid: int) -> str:
+    """``ps`` of the processes left in group ``pgid`` and a ``py-spy dump`` of each Python one
+    (when py-spy is installed): the diagnosis of a block that hangs."""
+    try:
+        ps = subprocess.run(["ps", "-o", "pid=,stat=,etime=,args=", "-g", str(pgid)], capture_output=True,
+                            text=True, timeout=10).stdout
+    except (OSError, subprocess.SubprocessError) as exc:
+        return f"(ps failed: {exc})"
+    lines = [f"processes left in group {pgid}:", ps]
+    spy = ROOT / ".venv" / "bin" / "py-spy"
+    for row in ps.splitlines():
+        pid, _stat, _etime, args = (row.split(None, 3) + ["", "", "", ""])[:4]
+        if "python" in (args.split() or [""])[0] and spy.exists():
+            try:
+                dump = subprocess.run([str(spy), "dump", "--pid", pid], capture_output=True, text=True,
+                                      timeout=20)
+                lines.append(f"py-spy dump {pid} ({args[:80]}):\n{dump.stdout}{dump.stderr}")
+            except (OSError, subprocess.SubprocessError) as exc:
+                lines.append(f"py-spy dump {pid} failed: {exc}")
+    return "\n".join(lines)
+
+
 @pytest.mark.ros
 @pytest.mark.e2e
 @pytest.mark.slow
@@ -132,9 +154,10 @@ def test_readme_block_runs(block, scratch):
     try:
         out, _ = proc.communicate(timeout=BLOCK_TIMEOUT_S)
     except subprocess.TimeoutExpired:
+        stuck = _describe_process_group(proc.pid)  # before the kill: what is still running, and where
         os.killpg(proc.pid, signal.SIGKILL)
         out, _ = proc.communicate()
-        pytest.fail(f"block did not finish within {BLOCK_TIMEOUT_S} s:\n{script}\n{out}")
+        pytest.fail(f"block did not finish within {BLOCK_TIMEOUT_S} s:\n{script}\n{out}\n{stuck}")
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)  # background jobs the block left behind
