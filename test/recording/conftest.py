@@ -96,3 +96,14 @@ def written_bag(tmp_path):
                 bag.add_topic(topic, type_name, qos)
             bag.write(topic, serialize_message(msg), t, publish_time_ns=t - 500)
     return bag_dir, samples
+
+
+@pytest.fixture
+def unindexed_mcap(tmp_path):
+    """Path of a finished but unindexed MCAP file (:func:`write_unindexed_mcap`)."""
+    p = tmp_path / "unindexed.mcap"
+    from bag_samples import write_unindexed_mcap
+
+    write_unindexed_mcap(p)
+    return p
+

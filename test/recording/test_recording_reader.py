@@ -7,7 +7,8 @@ import warnings
 
 import pytest
 import yaml
-from mcap.writer import CompressionType, IndexType, Writer
+from bag_samples import jerk_mcap_bytes
+from mcap.writer import CompressionType, Writer
 
 from dct_mount_sim.recording import msgdefs
 from dct_mount_sim.recording.bag_reader import BagReader, bag_info
@@ -81,15 +82,7 @@ def test_split_bag_is_merged_in_log_time_order(tmp_path):
 
 
 def test_truncated_file_reads_complete_chunks_with_warning(tmp_path):
-    from geometry_msgs.msg import Vector3Stamped
-
-    d = tmp_path / "b"
-    with BagWriter(d, chunk_size=2048) as w:
-        for i in range(300):
-            m = Vector3Stamped()
-            m.vector.x = float(i)
-            w.write_message("/vehicle/jerk", m, log_time_ns=i)
-    data = (d / "b_0.mcap").read_bytes()
+    data = jerk_mcap_bytes(tmp_path / "b")
     cut = tmp_path / "cut.mcap"
     for fraction in (0.3, 0.61, 0.97):
         cut.write_bytes(data[: int(len(data) * fraction)])
@@ -121,18 +114,9 @@ def test_non_mcap_file_is_one_line_bag_error(tmp_path, content):
     assert "not an MCAP file" in one_line(exc.value) and "garbage.mcap" in str(exc.value)
 
 
-def test_unindexed_mcap_is_one_line_bag_error(tmp_path):
-    p = tmp_path / "unindexed.mcap"
-    with open(p, "wb") as f:
-        w = Writer(f, compression=CompressionType.NONE, use_chunking=False, index_types=IndexType.NONE)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema("geometry_msgs/msg/Vector3", "ros2msg",
-                                msgdefs.full_text("geometry_msgs/msg/Vector3").encode())
-        cid = w.register_channel("/v", "cdr", sid)
-        w.add_message(cid, log_time=1, data=b"\x00\x01\x00\x00" + bytes(24), publish_time=1)
-        w.finish()
+def test_unindexed_mcap_is_one_line_bag_error(unindexed_mcap):
     with pytest.raises(BagError) as exc:
-        BagReader(p)
+        BagReader(unindexed_mcap)
     assert "unindexed" in one_line(exc.value)
 
 

@@ -300,24 +300,14 @@ def test_replay_module_cli_as_process(ros_context, written_bag):
     assert col.received["/vehicle/jerk"] == expected["/vehicle/jerk"]
 
 
-def test_replay_command_on_truncated_and_unindexed_files(ros_domain, tmp_path):
+def test_replay_command_on_truncated_and_unindexed_files(ros_domain, tmp_path, unindexed_mcap):
     """``dct-mount-sim replay`` as a process: a file cut in its data section plays its complete
     chunks (exit 0, a warning naming the file); an unindexed file is a one-line error, exit 1."""
     import warnings
 
-    from geometry_msgs.msg import Vector3Stamped
-    from mcap.writer import CompressionType, IndexType, Writer
+    from bag_samples import jerk_mcap_bytes
 
-    from dct_mount_sim.recording import msgdefs
-    from dct_mount_sim.recording.bag_writer import BagWriter
-
-    d = tmp_path / "b"
-    with BagWriter(d, chunk_size=2048) as w:
-        for i in range(300):
-            m = Vector3Stamped()
-            m.vector.x = float(i)
-            w.write_message("/vehicle/jerk", m, log_time_ns=i)
-    data = (d / "b_0.mcap").read_bytes()
+    data = jerk_mcap_bytes(tmp_path / "b")
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.61)])
     with warnings.catch_warnings():
@@ -332,16 +322,7 @@ def test_replay_command_on_truncated_and_unindexed_files(ros_domain, tmp_path):
     assert len(warn) == 1 and "cut.mcap" in warn[0] and "no MCAP footer" in warn[0], proc.stderr
     assert f"published {readable} message(s)" in proc.stderr
 
-    p = tmp_path / "unindexed.mcap"
-    with open(p, "wb") as f:
-        w = Writer(f, compression=CompressionType.NONE, use_chunking=False, index_types=IndexType.NONE)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema("geometry_msgs/msg/Vector3", "ros2msg",
-                                msgdefs.full_text("geometry_msgs/msg/Vector3").encode())
-        cid = w.register_channel("/v", "cdr", sid)
-        w.add_message(cid, log_time=1, data=b"\x00\x01\x00\x00" + bytes(24), publish_time=1)
-        w.finish()
-    proc = subprocess.run(cmd + [str(p)], cwd=REPO, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(cmd + [str(unindexed_mcap)], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("replay: ") and "unindexed" in lines[0], proc.stderr
