@@ -8,6 +8,8 @@ start-up:
 * ``real``: the real units (physics), one process per node, with and without recording;
 * ``floor``: the physics-free testing units (same nodes, ports, sizes, topics), the
   middleware floor of the same topology;
+* the defaults' contributions (human bursts, ``SCHED_BATCH``, lead and /clock period) one at a
+  time, and all of them off (the session-2 settings);
 * single-process variants, the clock-gated variant (``lead_ticks = clock_period_ticks = 1``,
   two message hops per tick) and, with ``--loops``, the executor-based wait loops.
 
@@ -103,7 +105,10 @@ def main(argv=None) -> int:
     if not args.quick:
         r("real, single-process, recording", single_process=True, record=True)
         r("real, multi-process, recording, human topics every 10 ticks", record=True, human_period_ticks=10)
-        r("real, multi-process, recording, human messages in bursts of 25 ticks", record=True, human_burst_ticks=25)
+        r("real, multi-process, recording, no human bursts (human_burst_ticks 1)", record=True, human_burst_ticks=1)
+        r("real, multi-process, recording, normal scheduling (sched other)", record=True, sched="other")
+        r("real, multi-process, recording, session-2 settings (other, lead 50, /clock 10, no bursts)", record=True,
+          sched="other", lead_ticks=50, clock_period_ticks=10, human_burst_ticks=1)
         r("floor, single-process, no recording", backend=TESTING, single_process=True)
         r("floor, multi-process, clock-gated (lead 1, /clock every tick)", backend=TESTING, lead_ticks=1,
           clock_period_ticks=1)

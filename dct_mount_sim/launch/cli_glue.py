@@ -12,7 +12,15 @@ import json
 import signal
 import sys
 
-from .launcher import EXIT_CONFIG, LaunchError, format_metrics, start
+from .launcher import (
+    DEFAULT_SCHED,
+    EXIT_CONFIG,
+    HUMAN_BURST_RECORDING,
+    SCHED_POLICIES,
+    LaunchError,
+    format_metrics,
+    start,
+)
 
 
 def add_launch_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -37,13 +45,17 @@ def add_launch_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.add_argument("--h-comm", dest="h_comm_s", type=float, default=0.0,
                         help="communication step in s (default: cosim.h_comm_s)")
     parser.add_argument("--vehicle-config", default="", help="alternative vehicle YAML")
-    parser.add_argument("--lead-ticks", type=int, default=50, help="lockstep lead past /clock (1 = clock-gated)")
-    parser.add_argument("--clock-period-ticks", type=int, default=10, help="publish /clock every N ticks")
+    parser.add_argument("--lead-ticks", type=int, default=100, help="lockstep lead past /clock (1 = clock-gated)")
+    parser.add_argument("--clock-period-ticks", type=int, default=25, help="publish /clock every N ticks")
     parser.add_argument("--human-period-ticks", type=int, default=1,
                         help="publish the human-facing topics every N ticks (default 1)")
-    parser.add_argument("--human-burst-ticks", type=int, default=1,
-                        help="publish the human-facing messages of N ticks together (default 1; "
-                             "faster recording, log times up to N ticks late: docs/lockstep.md)")
+    parser.add_argument("--human-burst-ticks", type=int, default=None,
+                        help="publish the human-facing messages of N ticks together (default: "
+                             f"{HUMAN_BURST_RECORDING} when recording, else 1; log times up to N ticks late: "
+                             "docs/lockstep.md)")
+    parser.add_argument("--sched", choices=SCHED_POLICIES, default=DEFAULT_SCHED,
+                        help=f"Linux scheduling policy of the node processes (default {DEFAULT_SCHED}: a waking "
+                             "thread does not preempt a running one; docs/lockstep.md)")
     parser.add_argument("--backend", default="dct_mount_sim", help=argparse.SUPPRESS)
     parser.add_argument("--json", dest="json_path", default=None, metavar="FILE",
                         help="write the run result JSON (scenario, mount, sim/wall time, metrics, rtf, recording)")
@@ -61,6 +73,7 @@ def run_launch(args: argparse.Namespace) -> int:
                        vehicle_config=args.vehicle_config, h_comm_s=args.h_comm_s,
                        lead_ticks=args.lead_ticks, clock_period_ticks=args.clock_period_ticks,
                        human_period_ticks=args.human_period_ticks, human_burst_ticks=args.human_burst_ticks,
+                       sched=args.sched,
                        keep_run_dir=args.keep_run_dir)
     except LaunchError as exc:
         print(f"dct-mount-sim launch: {exc}", file=sys.stderr)

@@ -50,6 +50,11 @@ RECORDER_MODULE = "dct_mount_sim.ros.recorder_node"
 RECORDER_DRIVER = "dct_mount_sim.ros.recorder_driver"
 """Runs RECORDER_MODULE's node with a draining loop and /sim/progress back-pressure."""
 RECORDER_NODE = "recorder"
+HUMAN_BURST_RECORDING = 25
+"""Default ``human_burst_ticks`` of a recorded launch (docs/lockstep.md, "session 3")."""
+SCHED_POLICIES = ("batch", "other")
+DEFAULT_SCHED = "batch"
+"""Children run under ``SCHED_BATCH`` by default (docs/lockstep.md, "session 3")."""
 
 STOP_GRACE_S = 2.0
 """Wall seconds a node gets after SIGINT before SIGKILL."""
@@ -77,6 +82,17 @@ def _pdeathsig():  # pragma: no cover - runs in the child
         libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:
         pass
+
+
+def _child_setup_batch():  # pragma: no cover - runs in the child
+    """:func:`_pdeathsig`, then ``SCHED_BATCH`` for the child and every thread it starts (Linux;
+    elsewhere the normal policy stays)."""
+    _pdeathsig()
+    if hasattr(os, "SCHED_BATCH"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except OSError:
+            pass
 
 
 def _describe_exit(code: int) -> str:
@@ -395,8 +411,8 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
           no_mount: bool = False, overrides=(), without=(), domain_id: int | None = None,
           discovery: str = "localhost", timeout_s: float = 10.0, *, record: bool = True,
           backend: str = B.DEFAULT_BACKEND, vehicle_config: str = "", h_comm_s: float = 0.0,
-          lead_ticks: int = 50, clock_period_ticks: int = 10, human_period_ticks: int = 1,
-          human_burst_ticks: int = 1,
+          lead_ticks: int = 100, clock_period_ticks: int = 25, human_period_ticks: int = 1,
+          human_burst_ticks: int | None = None, sched: str = DEFAULT_SCHED,
           loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags", record_pace: bool = True,
           command_status: bool | None = None,
           python: str | None = None) -> LaunchHandle:
@@ -429,9 +445,13 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
         Start the recorder.
     backend, vehicle_config, h_comm_s, lead_ticks, clock_period_ticks, human_period_ticks, loop
         Node parameters (see ``docs/interfaces.md``).
-    human_burst_ticks : int
+    human_burst_ticks : int, optional
         Node parameter ``human_burst_ticks`` of the participants: the human-facing messages of that
         many ticks are published together (faster recording, later log times; docs/lockstep.md).
+        None = :data:`HUMAN_BURST_RECORDING` when recording, else 1.
+    sched : str
+        Scheduling policy of every child process: ``batch`` (Linux ``SCHED_BATCH``: a thread that
+        wakes does not preempt a running one; the default) or ``other`` (the normal policy).
     command_status : bool, optional
         Participants report rejected / stale / wrong-frame inputs on /sim/status (node
         parameter ``command_status``; None = the node default).
@@ -466,6 +486,10 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
                           f"({lead_ticks}) <= {T.PORT_QOS_DEPTH // 2}")
     if human_period_ticks < 1:
         raise LaunchError(f"human_period_ticks: must be >= 1, got {human_period_ticks}")
+    if human_burst_ticks is None:
+        human_burst_ticks = HUMAN_BURST_RECORDING if record else 1
+    if sched not in SCHED_POLICIES:
+        raise LaunchError(f"sched: must be one of {', '.join(SCHED_POLICIES)}, got '{sched}'")
     if not 1 <= human_burst_ticks <= T.HUMAN_QOS_DEPTH // 20:
         raise LaunchError(f"human_burst_ticks: must be in 1..{T.HUMAN_QOS_DEPTH // 20}, got {human_burst_ticks}")
     if loop not in ("waitset", "executor", "events"):
@@ -548,7 +572,8 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
         try:
             proc = subprocess.Popen([py, "-m", module, *extra, *ros_args], stdout=f, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, env=env, start_new_session=True,
-                                    preexec_fn=_pdeathsig, cwd=os.getcwd())
+                                    preexec_fn=_child_setup_batch if sched == "batch" else _pdeathsig,
+                                    cwd=os.getcwd())
         finally:
             f.close()
         handle.children.append(_Child(name, role, proc, log, tuple(nodes)))

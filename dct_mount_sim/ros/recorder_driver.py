@@ -40,7 +40,7 @@ of the lockstep lead (50 ticks = 50 ms at real time)."""
 PROGRESS_REPEAT_S = 0.3
 """While idle, repeat the last heartbeat after this many wall seconds (as a blocked participant
 does): sim_clock ignores a repeated stamp, so this only matters when an earlier heartbeat was lost."""
-DRAIN_PAUSE_S = 0.002
+DRAIN_PAUSE_S = 0.005
 """After a wake that took messages, pause this long before waiting again, so that the next wake
 takes a batch: the recorder is a sink, its latency only matters against the lead bound, and
 every wake-up costs about as much as a message (docs/lockstep.md, "Recording cost")."""

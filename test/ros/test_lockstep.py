@@ -92,3 +92,36 @@ def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
     assert jerk == sorted(jerk) and len(set(jerk)) == len(jerk)
     assert max(log) <= 1_500_000_000
     assert_bit_identical(h.results_dir, dummy_reference(ov))
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "SCHED_BATCH"), reason="SCHED_BATCH is Linux-only")
+@pytest.mark.parametrize("sched", ["batch", "other"])
+def test_children_run_under_the_chosen_scheduling_policy(domain_id, sched):
+    """``sched='batch'`` (the default) puts every child under SCHED_BATCH, ``'other'`` leaves the
+    normal policy; the results are the same bits either way."""
+    import os
+    import time
+
+    ov = ["scenario.duration_s=1.0"]
+    h = start("dummy", backend=TESTING, overrides=ov, record=False, domain_id=domain_id, rtf=2.0,
+              keep_run_dir=True, timeout_s=30.0, sched=sched)
+    want = os.SCHED_BATCH if sched == "batch" else os.SCHED_OTHER
+    seen = {}
+    deadline = time.monotonic() + 20.0
+    while len(seen) < len(h.children) and time.monotonic() < deadline:
+        for c in h.children:
+            try:
+                seen[c.name] = os.sched_getscheduler(c.proc.pid)
+            except OSError:  # exited already
+                pass
+        time.sleep(0.05)
+    assert wait_or_stop(h, 120) == 0, h.error
+    assert seen and all(p == want for p in seen.values()), seen
+    assert_bit_identical(h.results_dir, dummy_reference(ov))
+
+
+def test_bad_sched_is_a_one_line_launch_error():
+    from dct_mount_sim.launch import LaunchError
+
+    with pytest.raises(LaunchError, match="sched: must be one of batch, other, got 'fifo'"):
+        start("dummy", backend=TESTING, record=False, sched="fifo")

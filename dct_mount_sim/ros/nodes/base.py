@@ -36,8 +36,8 @@ COMMON_PARAMS: dict[str, tuple[object, str]] = {
     "h_comm_s": (0.0, "communication step in s (0 = cosim.h_comm_s of the config)"),
     "backend": (B.DEFAULT_BACKEND, "module giving load_config and build_units"),
     "timeout_s": (10.0, "wall seconds without lockstep progress before failing"),
-    "lead_ticks": (50, "how many ticks a participant may run ahead of /clock (1 = clock-gated)"),
-    "clock_period_ticks": (10, "sim_clock publishes /clock every this many ticks"),
+    "lead_ticks": (100, "how many ticks a participant may run ahead of /clock (1 = clock-gated)"),
+    "clock_period_ticks": (25, "sim_clock publishes /clock every this many ticks"),
     "loop": ("waitset", "wait loop: waitset | executor | events"),
 }
 
