@@ -241,6 +241,29 @@ class ParticipantNode(Node):
 
             self._cmd_status.wait_for_all_acked(Duration(seconds=0.5))
 
+    def finish_human(self, timeout_s: float = 4.0) -> None:
+        """At a clean end: publish any held burst, then wait (at most ``timeout_s`` in all) until
+        every reliable subscriber (the recorder) has acknowledged every human-facing message.
+
+        The end of the run is decided on the lockstep topics only. A delivery that failed (seen
+        once in CI: a recorded topic stopped at tick 1271 of 1500, the later samples held back
+        behind the missing one) is repaired only after the writer's next heartbeat (Fast DDS
+        default period 3 s); without this wait the writer could exit first and the bag would
+        miss the tail. 4 s: above that period, below the launcher's 5 s exit grace."""
+        import time
+
+        from rclpy.duration import Duration
+
+        for pub, data in self._human_pending:
+            pub.publish(data)
+        self._human_pending.clear()
+        deadline = time.monotonic() + timeout_s
+        for pub in self._human_pubs:
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+                print(f"{self.UNIT}: human-facing topic {pub.topic_name} not acknowledged by every "
+                      f"subscriber within {timeout_s:g} s", file=sys.stderr, flush=True)
+
     def _recorder_gate(self):
         """Callable: every human-facing publisher has a subscriber, every command topic its
         consumer units plus one (the recorder)."""
@@ -313,6 +336,8 @@ def run_main(factories, args=None, what: str = "") -> int:
         loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop)
         code, error = loop.run()
         for n in nodes:
+            if code == L.EXIT_OK and hasattr(n, "finish_human"):
+                n.finish_human()
             if hasattr(n, "report_commands"):
                 n.report_commands(final=True)
         if error:  # already names the participant / sim_clock
