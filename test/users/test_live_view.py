@@ -38,7 +38,10 @@ async def _client(port: int, launch, want=("/vehicle/jerk", "/mount/left/wrench"
         channels, got, times = {}, {}, []
         loop = asyncio.get_running_loop()
         t_end = loop.time() + timeout
-        while loop.time() < t_end and not all(t in got for t in want):
+        # until every wanted topic and a server time arrived: the bridge sends the time of a
+        # /clock before its data, but not necessarily on the same queue, so the data of the first
+        # /clock seen may come before its time message
+        while loop.time() < t_end and not (all(t in got for t in want) and times):
             try:
                 m = await asyncio.wait_for(ws.recv(), 1.0)
             except TimeoutError:
