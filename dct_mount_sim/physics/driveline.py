@@ -214,8 +214,8 @@ def clutch_torques_s(om3, om4, om8, tau3, tau4, tau8, fn1, fn2, lock1, lock2, di
 @njit(cache=True, inline="always", error_model="numpy")
 def chain_dynamics(th, io, om, vo, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, sign,
                    mt, tau):
-    """Torsional chain with the clutches (rotor accelerations ``tau[n] / inertia[n]``): ``tau`` (15,) receives the
-    net rotor torques (the accelerations are ``tau[n] / inertia[n]``).
+    """Torsional chain with the clutches: ``tau`` (15,) receives the net rotor torques (the
+    accelerations are ``tau[n] / inertia[n]``).
 
     Returns ``(t_hs, m_h, t_c1, t_c2)``.
     """

@@ -260,33 +260,31 @@ def run_replay(args: argparse.Namespace) -> int:
         for s in (signal.SIGINT, signal.SIGTERM):
             previous[s] = signal.signal(s, lambda _n, _f: stop.set())
     ctx = Context()
-    shown = warnings.catch_warnings()
-    shown.__enter__()
-    # a truncated bag plays its readable part: say so in one line, not Python's warning format
-    warnings.showwarning = lambda message, category, *_a, **_k: print(
-        f"replay: warning: {message}", file=sys.stderr, flush=True)
     try:
         rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-        count = replay(
-            args.bag,
-            rate=args.rate,
-            loop=args.loop,
-            topics=args.topics,
-            start_s=args.start,
-            clock=args.clock_hz > 0,
-            clock_rate_hz=args.clock_hz if args.clock_hz > 0 else DEFAULT_CLOCK_HZ,
-            node_name=args.node_name,
-            context=ctx,
-            wait_for_subscribers=args.wait_for_subscribers,
-            stop_event=stop,
-        )
+        with warnings.catch_warnings():
+            # a truncated bag plays its readable part: say so in one line, not Python's format
+            warnings.showwarning = lambda message, _category, *_a, **_k: print(
+                f"replay: warning: {message}", file=sys.stderr, flush=True)
+            count = replay(
+                args.bag,
+                rate=args.rate,
+                loop=args.loop,
+                topics=args.topics,
+                start_s=args.start,
+                clock=args.clock_hz > 0,
+                clock_rate_hz=args.clock_hz if args.clock_hz > 0 else DEFAULT_CLOCK_HZ,
+                node_name=args.node_name,
+                context=ctx,
+                wait_for_subscribers=args.wait_for_subscribers,
+                stop_event=stop,
+            )
         print(f"replay: published {count} message(s) from {args.bag}", file=sys.stderr)
         return 0
     except (BagError, ValueError, msgdefs.MessageDefinitionError) as exc:
         print(f"replay: {exc}", file=sys.stderr)
         return 1
     finally:
-        shown.__exit__(None, None, None)
         rclpy.try_shutdown(context=ctx)
         for s, h in previous.items():
             signal.signal(s, h)

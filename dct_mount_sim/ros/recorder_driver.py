@@ -36,7 +36,7 @@ BATCH = 64
 PROGRESS_MIN_PERIOD_S = 0.01
 """At most one progress heartbeat per this many wall seconds (plus one at each stop). Each
 heartbeat is a DDS publication (~15 % of the recorder's CPU at 2 ms); 10 ms is still a fraction
-of the lockstep lead (50 ticks = 50 ms at real time)."""
+of the lockstep lead (``lead_ticks``, default 100 ticks = 100 ms at real time)."""
 PROGRESS_REPEAT_S = 0.3
 """While idle, repeat the last heartbeat after this many wall seconds (as a blocked participant
 does): sim_clock ignores a repeated stamp, so this only matters when an earlier heartbeat was lost."""
@@ -91,7 +91,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     def plan(subs):
         """Per subscription (sub, handle, msg_type, raw, topic, kind, recorded): the property
         lookups done once (each costs a call into rclpy's C layer)."""
-        recorded = {id(sub): t for t, sub in getattr(node, "_subs", {}).items()}
+        recorded = {id(sub): t for t, sub in node.recorded_subscriptions().items()}
         out = []
         for s in subs:
             topic = s.topic_name

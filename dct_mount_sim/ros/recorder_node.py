@@ -174,6 +174,10 @@ class Recorder(Node):
             cls, topic, callback, subscription_qos(topic), raw=True
         )
 
+    def recorded_subscriptions(self) -> dict:
+        """Topic -> the subscription that records it (those created so far)."""
+        return dict(self._subs)
+
     def _discover(self) -> None:
         pending = [t for t, ty in self._types.items() if ty is None]
         if not pending:

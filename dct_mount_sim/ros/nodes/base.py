@@ -179,9 +179,7 @@ class ParticipantNode(Node):
             if active[0] and (k % period == 0 or k == n_last):
                 self.publish_human(k, out)
             if pending and (k % burst == burst - 1 or k == n_last):
-                for pub, data in pending:
-                    pub.publish(data)
-                pending.clear()
+                self._publish_held()
 
         self.participant = L.Participant(
             self, self.UNIT, self.config, self.units, self.n_ticks, timeout_s=self.params["timeout_s"],
@@ -241,6 +239,12 @@ class ParticipantNode(Node):
 
             self._cmd_status.wait_for_all_acked(Duration(seconds=0.5))
 
+    def _publish_held(self) -> None:
+        """Publish the held human-facing messages of the burst, in order."""
+        for pub, data in self._human_pending:
+            pub.publish(data)
+        self._human_pending.clear()
+
     def finish_human(self, timeout_s: float = 4.0) -> None:
         """At a clean end: publish any held burst, then wait (at most ``timeout_s`` in all) until
         every reliable subscriber (the recorder) has acknowledged every human-facing message.
@@ -254,9 +258,7 @@ class ParticipantNode(Node):
 
         from rclpy.duration import Duration
 
-        for pub, data in self._human_pending:
-            pub.publish(data)
-        self._human_pending.clear()
+        self._publish_held()
         deadline = time.monotonic() + timeout_s
         for pub in self._human_pubs:
             left = deadline - time.monotonic()
