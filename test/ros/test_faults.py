@@ -67,8 +67,10 @@ def test_killed_node_stops_the_run_naming_it(domain_id, tmp_path):
     assert not info["truncated"] and info["topics"]["/vehicle/jerk"]["count"] > 0
 
 
-def test_sigterm_on_launcher_stops_everything(domain_id, tmp_path):
-    """The CLI launcher gets SIGTERM mid-run: every child exits, non-zero status, valid bag."""
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_signal_on_launcher_stops_everything(domain_id, tmp_path, signum):
+    """The CLI launcher gets SIGTERM or SIGINT (Ctrl-C) mid-run: every child exits, status
+    128 + signal, valid bag."""
     from dct_mount_sim.recording.bag_reader import bag_info
 
     cmd = [sys.executable, "-m", "dct_mount_sim.launch", "dummy", "--backend", TESTING,
@@ -78,13 +80,13 @@ def test_sigterm_on_launcher_stops_everything(domain_id, tmp_path):
     assert wait_for_clock(domain_id, 0.3), "the run did not start"
     children = _children_of(p.pid)
     assert children, "launcher started no node process"
-    p.send_signal(signal.SIGTERM)
+    p.send_signal(signum)
     try:
         out, err = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:
         p.kill()
         raise
-    assert p.returncode == 128 + signal.SIGTERM, err
+    assert p.returncode == 128 + signum, err
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline and any(_alive(c) for c in children):
         time.sleep(0.05)
