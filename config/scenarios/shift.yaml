@@ -11,19 +11,20 @@ initial:
 controller:
   launch_start_s: 0.5
   launch_target_rpm: 1800.0
-  launch_ramp_s: 1.0
-  clutch1_launch_force_n: 2450.0
-  clutch_force_ramp_s: 0.583  # calibrated 2026-12-15, stage 2 (was 0.8; docs/studies.md, Calibration record)
+  launch_ramp_s: 1.46331  # calibrated 2026-12-15, session 4, stage 2 (raised-cosine ramp; was 1.0, linear; docs/studies.md, Calibration record)
+  clutch1_launch_force_n: 2181.03  # calibrated 2026-12-15, session 4, stage 2 (was 2450)
+  clutch_force_ramp_s: 0.648215  # calibrated 2026-12-15, session 4, stage 2 (session 3: 0.583, before: 0.8; docs/studies.md, Calibration record)
   clutch_clamp_force_n: 4500.0
   clamp_ramp_s: 0.02
   speed_pid_kp: 0.005  # 2026-12-15: was 0.02, which limit-cycled the throttle at h_comm 0.5 ms (docs/cosim.md)
   speed_pid_ki: 0.2
   speed_pid_kd: 0.0
   shift_start_s: 2.5
-  shift_torque_phase_s: 0.217093  # calibrated 2026-12-15, session 3 (session 2: 0.197, before: 0.3; docs/studies.md, Calibration record)
+  shift_torque_phase_s: 0.118048  # calibrated 2026-12-15, session 4, stage 3 (session 3: 0.217, session 2: 0.197, before: 0.3; docs/studies.md, Calibration record)
   shift_end_s: 3.1
-  shift_lock_margin_s: 0.0232847  # calibrated 2026-12-15, session 3 (session 2: 0.026, before: 0.05; docs/studies.md, Calibration record)
-  clutch2_shift_force_n: 1525.55  # calibrated 2026-12-15, session 3 (session 2: 1608, before: 2400; docs/studies.md, Calibration record)
+  shift_lock_margin_s: 0.0333471  # calibrated 2026-12-15, session 4, stage 3 (session 3: 0.0233, session 2: 0.026, before: 0.05)
+  clutch2_shift_force_n: 1453.15  # calibrated 2026-12-15, session 4, stage 3 (session 3: 1525.55, session 2: 1608, before: 2400)
+  shift_release_margin: 1.09974  # calibrated 2026-12-15, session 4, stage 3 (was the 1.1 default)
 events:
   shift: [2.5, 3.1]
   after_shift: [3.1, 3.8]

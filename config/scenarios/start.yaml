@@ -10,9 +10,9 @@ initial:
 controller:
   launch_start_s: 0.5
   launch_target_rpm: 1800.0
-  launch_ramp_s: 1.0
-  clutch1_launch_force_n: 2450.0
-  clutch_force_ramp_s: 0.583  # calibrated 2026-12-15, stage 2 (was 0.8; docs/studies.md, Calibration record)
+  launch_ramp_s: 1.46331  # calibrated 2026-12-15, session 4, stage 2 (raised-cosine ramp; was 1.0, linear; docs/studies.md, Calibration record)
+  clutch1_launch_force_n: 2181.03  # calibrated 2026-12-15, session 4, stage 2 (was 2450)
+  clutch_force_ramp_s: 0.648215  # calibrated 2026-12-15, session 4, stage 2 (session 3: 0.583, before: 0.8; docs/studies.md, Calibration record)
   clutch_clamp_force_n: 4500.0
   clamp_ramp_s: 0.02
   speed_pid_kp: 0.005  # 2026-12-15: was 0.02, which limit-cycled the throttle at h_comm 0.5 ms (docs/cosim.md)

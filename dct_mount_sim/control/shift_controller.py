@@ -8,8 +8,10 @@ Phases
 ------
 idle     engine-speed PID holds idle; clutches open.
 launch   (from ``launch_start_s``) a throttle feedforward rises to ``launch_throttle_feedforward``
-         within ``launch_throttle_rise_s`` (the driver's tip-in) and the PID tracks a ramp from idle
-         to ``launch_target_rpm``;
+         within ``launch_throttle_rise_s`` (the driver's tip-in) and the PID tracks a raised-cosine
+         ramp (:func:`smooth_step`, ``launch_ramp_s`` long) from idle to ``launch_target_rpm``,
+         which it leaves and reaches with zero slope (the paper's "gradually increases from idle
+         to 1800 r/min, which is maintained");
          clutch 1 normal force ramps to ``clutch1_launch_force_n``; once clutch 1 locks its
          force ramps to ``clutch_clamp_force_n`` and the throttle is held (launch complete).
 Clutch force ramps are raised-cosine (:func:`smooth_step`): no slope jump, so no jerk step.
@@ -95,7 +97,8 @@ class LaunchShiftController:
         if self.phase == "idle" and t >= p.launch_start_s:
             self.phase = "launch"
         if self.phase == "launch":
-            s = min(1.0, (t - p.launch_start_s) / p.launch_ramp_s)
+            # raised-cosine speed ramp: leaves idle and reaches the target with zero slope
+            s = smooth_step((t - p.launch_start_s) / p.launch_ramp_s)
             target = self.idle + s * (p.launch_target_rpm * RPM - self.idle)
             ramp = min(1.0, (t - p.launch_start_s) / p.clutch_force_ramp_s)
             f1 = smooth_step(ramp) * p.clutch1_launch_force_n

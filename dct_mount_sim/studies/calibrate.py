@@ -9,9 +9,19 @@ a YAML snippet to paste; config files are never edited here.
 
 Targets: ``SCENARIO.WINDOW.MOUNT[.METRIC][@KEY=V[,KEY=V]]=VALUE`` with MOUNT ``6dof`` (with
 mount) or ``rigid`` (without), METRIC ``jerk_amplitude`` (default), ``jerk_rms``,
-``jerk_max_abs`` or ``jerk_hf_rms``, and optional per-target overrides (the Fig. 9 sweeps:
+``jerk_max_abs``, ``jerk_hf_rms`` or ``clutch1_lock_time`` (s; the first clutch-1 lock in the
+window, a failed target when it does not lock there), and optional per-target overrides (the Fig. 9 sweeps:
 ``start.launch.6dof@mount.stiffness_scale=3=113``). ``paper`` stands for every numeric target
 of :data:`.validation.PAPER_TARGETS`.
+
+``require_rising_frequency`` (``--require-rising-frequency``) adds the paper's Fig. 9a frequency
+statement as a requirement: the start stiffness sweep (x1/3, x1, x3, the runs of
+:data:`.validation.STIFFNESS_SWEEP`) is run for every candidate and
+:func:`frequency_rise_term` is added to the cost. ``require_directions``
+(``--require-directions``) adds the table's direction checks: every row of
+:data:`.validation.PAPER_TARGETS` of the targets' scenarios is evaluated for every candidate
+(its runs added) and each row whose direction disagrees with the paper costs
+:data:`DIRECTION_TERM`.
 """
 
 from __future__ import annotations
@@ -30,8 +40,74 @@ from .search import SearchSpace, differential_evolution_search, memo_key, popula
 
 FAILED_TERM = 100.0
 METRICS = {"jerk_amplitude": "jerk_amplitude_m_s3", "jerk_rms": "jerk_rms_m_s3",
-           "jerk_max_abs": "jerk_max_abs_m_s3", "jerk_hf_rms": "jerk_hf_rms_m_s3"}
+           "jerk_max_abs": "jerk_max_abs_m_s3", "jerk_hf_rms": "jerk_hf_rms_m_s3",
+           "clutch1_lock_time": "clutch1_lock_time_s"}
 DEFAULT_TARGETS = ("start.launch.6dof=54", "start.launch.rigid=4")
+RISE_MARGIN_HZ = 2.0
+"""A step of the stiffness sweep's dominant frequency counts as a rise from this many Hz up."""
+RISE_FREQUENCY_METRIC = "jerk_dominant_detrended_hz"
+DIRECTION_TERM = 1.0
+"""Cost of one validation row whose direction disagrees with the paper (or cannot be checked)."""
+
+
+def frequency_rise_term(freqs_hz, margin_hz: float = RISE_MARGIN_HZ) -> float:
+    """Cost added when a sweep's dominant frequency does not rise with stiffness.
+
+    Parameters
+    ----------
+    freqs_hz : sequence of float or None
+        Dominant jerk frequency [Hz] of each sweep case, in increasing stiffness; ``None``
+        for a failed run.
+
+    Returns
+    -------
+    float
+        Sum over consecutive pairs ``(a, b)`` of ``max(0, 1 - (b - a) / margin_hz)``: 0 for a
+        rise of at least ``margin_hz``, 1 for equal frequencies, more for a fall. One unit
+        costs as much as every amplitude target being a factor ``e`` off.
+        :data:`FAILED_TERM` if a run failed.
+    """
+    if any(f is None for f in freqs_hz):
+        return FAILED_TERM
+    return float(sum(max(0.0, 1.0 - (b - a) / margin_hz) for a, b in zip(freqs_hz, freqs_hz[1:], strict=False)))
+
+
+def _cal_key(t) -> tuple:
+    """Calibration run key of a validation :class:`~.validation.Target` (formatted set values)."""
+    return (t.scenario, t.mount, tuple((k, K.format_value(K.parse_number(v, k))) for k, v in t.set))
+
+
+def direction_rows(scenarios) -> list:
+    """The validation rows with a direction check whose scenario is in ``scenarios``, and the
+    rows they refer to (:data:`.validation.PAPER_TARGETS` order)."""
+    from .validation import PAPER_TARGETS, targets_by_id
+
+    by_id = targets_by_id()
+    checked = [t for t in PAPER_TARGETS if t.scenario in scenarios and t.ref is not None]
+    need = {t.id for t in checked} | {t.ref for t in checked}
+    return [by_id[i] for i in [t.id for t in PAPER_TARGETS] if i in need]
+
+
+def direction_term(rows_targets, results_by_cal_key) -> tuple[float, list]:
+    """(cost, ids of the rows that disagree) for :func:`direction_rows` and their run results."""
+    from .validation import build_rows
+
+    results = {t.run_key: results_by_cal_key[_cal_key(t)] for t in rows_targets}
+    bad = [r.target.id for r in build_rows(rows_targets, results)
+           if r.target.ref is not None and r.same_direction is not True]
+    return DIRECTION_TERM * len(bad), bad
+
+
+def rising_frequency_runs() -> list[tuple[tuple, str]]:
+    """``[(run_key, window)]`` of the start stiffness sweep, in increasing stiffness."""
+    from .validation import STIFFNESS_SWEEP, targets_by_id
+
+    by_id = targets_by_id()
+    out = []
+    for tid in STIFFNESS_SWEEP:
+        t = by_id[tid]
+        out.append((_cal_key(t), t.window))
+    return out
 
 
 @dataclass(frozen=True)
@@ -122,6 +198,10 @@ def cost_terms(targets, results_by_key) -> tuple[float, list]:
         elif t.window not in r["metrics"]:
             row["error"] = f"window {t.window} missing"
             total += FAILED_TERM
+        elif r["metrics"][t.window].get(t.metric) is None:
+            row["error"] = f"no {t.metric} in window {t.window}" + (
+                " (clutch 1 does not lock there)" if t.metric == "clutch1_lock_time_s" else "")
+            total += FAILED_TERM
         else:
             ours = float(r["metrics"][t.window][t.metric])
             row["ours"] = ours
@@ -147,8 +227,15 @@ def _git_commit() -> str | None:
 
 
 def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor=None, jobs=None,
-              maxiter: int = 3, popsize: int = 4, seed: int = 1, progress: bool = True, command=None) -> dict:
+              maxiter: int = 3, popsize: int = 4, seed: int = 1, progress: bool = True, command=None,
+              require_rising_frequency: bool = False, require_directions: bool = False) -> dict:
     """Fit ``bounds`` (``[(key, lo, hi)]`` or ``"KEY=LO:HI"``) to ``targets`` (strings or CalTarget).
+
+    With ``require_rising_frequency`` the start stiffness sweep is run too and
+    :func:`frequency_rise_term` of its de-trended dominant launch frequencies is added to each
+    candidate's cost (history rows then carry ``frequency_hz`` and ``rise_term``). With
+    ``require_directions`` the direction checks of :func:`direction_rows` of the targets'
+    scenarios add :func:`direction_term` (rows carry ``direction_term`` and ``wrong_direction``).
 
     Returns the ``calibrate --json`` document: ``best`` (set, cost, achieved), ``baseline``,
     ``provenance``, ``history``.
@@ -182,9 +269,25 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
     clash = [k for t in tgts for k, _ in t.set if any(infos[b].base == k for b in infos)]
     if clash:
         raise InputError(f"--vary {clash[0]}: also set by a target (target overrides are absolute)")
+    sweep = rising_frequency_runs() if require_rising_frequency else []
+    swept = [k for rk, _ in sweep for k, _ in rk[2] if any(infos[b].base == k for b in infos)]
+    if swept:
+        raise InputError(f"--vary {swept[0]}: --require-rising-frequency sweeps it (x1/3, x1, x3)")
+    for (scen, _, _), win in sweep:
+        if scen not in cfgs:
+            cfgs[scen] = load_config(scen, base, vehicle_path=vehicle_path)
+        if win not in [e[0] for e in cfgs[scen].scenario.events]:
+            raise InputError(f"--require-rising-frequency: scenario {scen} has no window '{win}'")
     space = SearchSpace(infos, bnds)
     baseline_set = {k: infos[k].current for k in space.keys}
-    run_keys = sorted({t.run_key for t in tgts}, key=str)
+    dir_rows = direction_rows({t.scenario for t in tgts}) if require_directions else []
+    if require_directions and not dir_rows:
+        raise InputError("--require-directions: no validation row with a direction check in the targets' scenarios")
+    varied_bases = {infos[b].base for b in infos}
+    clash_dir = [k for t in dir_rows for k, _ in t.set if k in varied_bases]
+    if clash_dir:
+        raise InputError(f"--vary {clash_dir[0]}: --require-directions runs the validation rows that set it")
+    run_keys = sorted({t.run_key for t in tgts} | {rk for rk, _ in sweep} | {_cal_key(t) for t in dir_rows}, key=str)
     npop = population_size(space, popsize)
     budget = (maxiter + 1) * npop + 1
     bar = Progress(budget * len(run_keys), "calibrate", unit="runs", enabled=progress)
@@ -208,9 +311,19 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
         results = run_all(ex, run_case, specs, bar, on_failure=_failed)
         for i, a in enumerate(todo):
             chunk = results[i * len(run_keys):(i + 1) * len(run_keys)]
-            cost, rows = cost_terms(tgts, dict(zip(run_keys, chunk, strict=True)))
+            by_key = dict(zip(run_keys, chunk, strict=True))
+            cost, rows = cost_terms(tgts, by_key)
+            rec = {"set": a, "cost": cost, "achieved": rows}
+            if sweep:
+                freqs = [_sweep_frequency(by_key[rk], win) for rk, win in sweep]
+                rec["frequency_hz"] = freqs
+                rec["rise_term"] = frequency_rise_term(freqs)
+                cost = rec["cost"] = cost + rec["rise_term"]
+            if dir_rows:
+                rec["direction_term"], rec["wrong_direction"] = direction_term(dir_rows, by_key)
+                cost = rec["cost"] = cost + rec["direction_term"]
             memo[memo_key(a)] = cost
-            history.append({"set": a, "cost": cost, "achieved": rows})
+            history.append(rec)
         return [memo[memo_key(a)] for a in assignments]
 
     try:
@@ -238,6 +351,9 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
             "runs": len(history) * len(run_keys),
             "wall_time_s": time.perf_counter() - t0,
             "message": str(res.message),
+            "require_rising_frequency": bool(require_rising_frequency),
+            "rise_margin_hz": RISE_MARGIN_HZ if require_rising_frequency else None,
+            "require_directions": [t.id for t in dir_rows if t.ref is not None] if require_directions else None,
         },
         "targets": [{"case": t.case, "scenario": t.scenario, "window": t.window, "mount": t.mount,
                      "metric": t.metric, "value": t.value, "set": dict(t.set)} for t in tgts],
@@ -246,6 +362,13 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
         "best": best,
         "history": history,
     }
+
+
+def _sweep_frequency(result: dict, window: str) -> float | None:
+    try:
+        return float(result["metrics"][window][RISE_FREQUENCY_METRIC])
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def yaml_snippet(doc: dict) -> str:
@@ -302,6 +425,13 @@ def format_calibration(doc: dict) -> str:
         for r in rec["achieved"]:
             got = r.get("error") or f"{r['ours']:.3f} (ratio {r['ratio']:.3f})"
             lines.append(f"    {r['case']:<40} target {r['target']:<8g} ours {got}")
+        if "frequency_hz" in rec:
+            fs = " / ".join("failed" if f is None else f"{f:.2f}" for f in rec["frequency_hz"])
+            lines.append(f"    dominant launch frequency x1/3, x1, x3: {fs} Hz (rise term {rec['rise_term']:.3g})")
+        if "direction_term" in rec:
+            wrong = ", ".join(rec["wrong_direction"]) or "none"
+            lines.append(f"    rows against the paper's direction: {wrong} "
+                         f"(direction term {rec['direction_term']:.3g})")
         return lines
 
     p = doc["provenance"]

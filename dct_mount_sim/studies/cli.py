@@ -208,7 +208,9 @@ def cmd_calibrate(args) -> int:
         raise InputError("calibrate: give at least one --vary KEY=LO:HI")
     doc = calibrate(args.vary, args.target, overrides=args.overrides, vehicle_path=args.vehicle_config,
                     jobs=args.jobs, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
-                    progress=not args.quiet, command=_calibrate_command(args))
+                    progress=not args.quiet, command=_calibrate_command(args),
+                    require_rising_frequency=args.require_rising_frequency,
+                    require_directions=args.require_directions)
     print(format_calibration(doc))
     print("\nYAML to paste (config files are not edited by calibrate):")
     print(yaml_snippet(doc))
@@ -228,6 +230,10 @@ def _calibrate_command(args) -> str:
     parts += ["--maxiter", str(args.maxiter), "--popsize", str(args.popsize), "--seed", str(args.seed)]
     if args.vehicle_config:
         parts += ["--vehicle-config", args.vehicle_config]
+    if args.require_rising_frequency:
+        parts.append("--require-rising-frequency")
+    if args.require_directions:
+        parts.append("--require-directions")
     return shlex.join(parts)
 
 
@@ -295,6 +301,12 @@ def register(sub) -> None:
                    help="override a parameter in every run (repeatable)")
     p.add_argument("--vehicle-config", default=None, help="alternative vehicle YAML")
     p.add_argument("--json", default=None, metavar="FILE", help="write best set, provenance and history as JSON")
+    p.add_argument("--require-rising-frequency", action="store_true",
+                   help="also run the start stiffness sweep (x1/3, x1, x3) and penalise a de-trended dominant "
+                        "launch frequency that does not rise by >= 2 Hz per step (paper Fig. 9a)")
+    p.add_argument("--require-directions", action="store_true",
+                   help="also run every validation row of the targets' scenarios and add 1 to the cost per row "
+                        "whose direction disagrees with the paper")
     _add_budget(p)
     _add_common(p)
     p.set_defaults(func=cmd_calibrate)

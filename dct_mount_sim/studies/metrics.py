@@ -41,8 +41,9 @@ def jerk_dominant_detrended_hz(time_s, jerk, t0: float, t1: float, min_hz: float
     Unlike the shared ``jerk_dominant_hz`` (de-meaned only, peaks above 1 Hz, bin width
     1 / window length), the straight-line trend of the window is removed first, peaks below
     ``min_hz`` are ignored and the Hann-windowed samples are zero-padded ``pad`` times (finer
-    peak location). It tracks the oscillation the mount adds rather than the launch's
-    slow rise of the jerk.
+    peak location). A peak is a local maximum of the (padded) amplitude spectrum: the flank of
+    the slow trend's spectrum at ``min_hz`` is not one. It tracks the oscillation the mount
+    adds rather than the launch's slow rise of the jerk. 0.0 if the band holds no peak.
     """
     t = np.asarray(time_s)
     sel = (t >= t0) & (t <= t1)
@@ -56,11 +57,41 @@ def jerk_dominant_detrended_hz(time_s, jerk, t0: float, t1: float, min_hz: float
     n = pad * j.size
     spec = np.abs(np.fft.rfft(r * np.hanning(j.size), n=n))
     freqs = np.fft.rfftfreq(n, dt)
-    band = freqs >= min_hz
-    return float(freqs[band][np.argmax(spec[band])]) if band.any() else 0.0
+    inner = np.arange(1, spec.size - 1)
+    peaks = inner[(spec[inner] >= spec[inner - 1]) & (spec[inner] >= spec[inner + 1]) & (freqs[inner] >= min_hz)]
+    return float(freqs[peaks[np.argmax(spec[peaks])]]) if peaks.size else 0.0
 
 
-def extra_window_metrics(time_s, jerk, t0: float, t1: float) -> dict:
-    """The study-only metrics of one window: ``jerk_hf_rms_m_s3``, ``jerk_dominant_detrended_hz``."""
-    return {"jerk_hf_rms_m_s3": jerk_hf_rms(time_s, jerk, t0, t1),
-            "jerk_dominant_detrended_hz": jerk_dominant_detrended_hz(time_s, jerk, t0, t1)}
+def first_lock_time_s(time_s, locked, t0: float, t1: float) -> float | None:
+    """Time [s] of the first open -> locked transition of a clutch inside ``[t0, t1]``.
+
+    Parameters
+    ----------
+    time_s, locked : array (n,)
+        Sample times and the clutch's lock flag (non-zero = locked).
+
+    Returns
+    -------
+    float or None
+        The first sample time ``t_i`` in the window with ``locked[i]`` set and
+        ``locked[i - 1]`` clear; ``None`` when the clutch does not lock in the window.
+    """
+    t = np.asarray(time_s)
+    lk = np.asarray(locked) > 0.5
+    rising = np.flatnonzero(lk[1:] & ~lk[:-1]) + 1
+    rising = rising[(t[rising] >= t0) & (t[rising] <= t1)]
+    return float(t[rising[0]]) if rising.size else None
+
+
+def extra_window_metrics(time_s, jerk, t0: float, t1: float, clutch1_locked=None) -> dict:
+    """The study-only metrics of one window.
+
+    ``jerk_hf_rms_m_s3``, ``jerk_dominant_detrended_hz`` and, when ``clutch1_locked`` is given,
+    ``clutch1_lock_time_s`` (:func:`first_lock_time_s`; ``None`` if clutch 1 does not lock in
+    the window).
+    """
+    out = {"jerk_hf_rms_m_s3": jerk_hf_rms(time_s, jerk, t0, t1),
+           "jerk_dominant_detrended_hz": jerk_dominant_detrended_hz(time_s, jerk, t0, t1)}
+    if clutch1_locked is not None:
+        out["clutch1_lock_time_s"] = first_lock_time_s(time_s, clutch1_locked, t0, t1)
+    return out

@@ -35,7 +35,7 @@ class CaseSpec:
     extra_metrics : bool
         If True, every window's metrics also get the study-only metrics of
         :func:`dct_mount_sim.studies.metrics.extra_window_metrics` (``jerk_hf_rms_m_s3``,
-        ``jerk_dominant_detrended_hz``).
+        ``jerk_dominant_detrended_hz``, ``clutch1_lock_time_s``).
     """
 
     scenario: str
@@ -73,7 +73,8 @@ def run_case(spec: CaseSpec) -> dict:
             from .metrics import extra_window_metrics
 
             for name, t_a, t_b in cfg.scenario.events:
-                metrics[name].update(extra_window_metrics(res.time, res.signals["jerk_m_s3"], t_a, t_b))
+                metrics[name].update(extra_window_metrics(res.time, res.signals["jerk_m_s3"], t_a, t_b,
+                                                          res.signals["clutch1_locked"]))
         out["metrics"] = metrics
         out["modes_hz"] = [float(f) for f in modal_analysis(cfg).frequencies_hz]
         out["sim_wall_time_s"] = float(res.wall_time_s)

@@ -27,12 +27,15 @@ def start_runs():
 
 
 def test_start_clutch1_locks_near_2s(start_runs):
+    ctl = load_config("start").scenario.controller
+    ramp_end_s = ctl.launch_start_s + ctl.launch_ramp_s
     for res in start_runs.values():
         s = res.signals
         t_lock = _first(res.time, s["clutch1_locked"])
         assert t_lock is not None and 1.6 <= t_lock <= 2.3, t_lock
-        # engine followed the ramp to 1800 rpm before the lock
-        i = np.searchsorted(res.time, 1.55)
+        # the paper: the engine speed rises to 1800 rpm, "which is maintained", then the clutch syncs
+        assert ramp_end_s < t_lock, (ramp_end_s, t_lock)
+        i = np.searchsorted(res.time, 0.5 * (ramp_end_s + t_lock))
         assert s["engine_speed_rad_s"][i] == pytest.approx(1800 * np.pi / 30, rel=0.05)
         assert s["vehicle_speed_m_s"][-1] > 3.0
 
