@@ -260,11 +260,14 @@ class ParticipantNode(Node):
 
         self._publish_held()
         deadline = time.monotonic() + timeout_s
+        unacked = []
         for pub in self._human_pubs:
             left = deadline - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
-                print(f"{self.UNIT}: human-facing topic {pub.topic_name} not acknowledged by every "
-                      f"subscriber within {timeout_s:g} s", file=sys.stderr, flush=True)
+                unacked.append(pub.topic_name)
+        if unacked:  # one line for all of them
+            print(f"{self.UNIT}: human-facing topics not acknowledged by every subscriber within "
+                  f"{timeout_s:g} s: {', '.join(unacked)}", file=sys.stderr, flush=True)
 
     def _recorder_gate(self):
         """Callable: every human-facing publisher has a subscriber, every command topic its
