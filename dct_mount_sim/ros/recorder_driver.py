@@ -40,6 +40,11 @@ of the lockstep lead (``lead_ticks``, default 100 ticks = 100 ms at real time)."
 PROGRESS_REPEAT_S = 0.3
 """While idle, repeat the last heartbeat after this many wall seconds (as a blocked participant
 does): sim_clock ignores a repeated stamp, so this only matters when an earlier heartbeat was lost."""
+QUIET_S = 0.1
+"""No message on a followed or node-stamped topic for this many wall seconds = the recorder is
+idle (everything that arrived is taken). Measured on data topics only: ``/clock`` and
+``/sim/status`` keep coming during a stall (sim_clock re-publishes ``/clock`` every 0.1 s), and a
+wait that they end must not count as busy."""
 DRAIN_PAUSE_S = 0.005
 """After a wake that took messages, pause this long before waiting again, so that the next wake
 takes a batch: the recorder is a sink, its latency only matters against the lead bound, and
@@ -74,6 +79,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                       if t not in (T.CLOCK_TOPIC, T.STATUS_TOPIC)}
     progress.publish(codec.encode(0))  # present: sim_clock may grant tick 0
     sent_ns, sent_wall = 0, time.monotonic()
+    last_data_wall = time.monotonic()  # the last take on a followed or node-stamped topic
     subs = list(node.subscriptions)
     next_housekeeping = time.monotonic()
     clock = node.get_clock()
@@ -129,6 +135,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                         taken = handle.take_message(msg_type, raw)
                         if taken is None:
                             break
+                        if kind in ("follow", "stamped"):
+                            last_data_wall = time.monotonic()
                         if kind == "follow":
                             ns = cdr.decode_stamp(taken[0])
                             if ns > last_ns[0]:
@@ -145,15 +153,18 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                         else:
                             _dispatch(s, taken)
                 now = time.monotonic()
-                if not ready and newest_raw:
-                    # idle for a whole wait (0.1 s) with everything taken, but the followed topic
-                    # may lag (e.g. an external controller discovered after it had published its
-                    # first ticks, volatile for us): the recorder is not behind, so report the
-                    # newest stamp it holds on any topic instead of holding the run at that tick
+                quiet = now - last_data_wall >= QUIET_S
+                if quiet and newest_raw:
+                    # no data for QUIET_S with everything taken, but the followed topic may lag
+                    # (e.g. an external controller discovered after it had published its first
+                    # ticks, volatile for us): the recorder is not behind, so report the newest
+                    # stamp it holds on any topic instead of holding the run at that tick.
+                    # (Not "a wait with nothing ready": the 0.1 s /clock repeats of a stalled
+                    # run can end every wait, and the run then stalled for good, seen once in CI.)
                     newest = max((cdr.decode_stamp(b) for b in newest_raw.values() if len(b) >= 12), default=0)
                     last_ns[0] = max(last_ns[0], newest)
                 if (last_ns[0] > sent_ns and now - sent_wall >= PROGRESS_MIN_PERIOD_S) or (
-                        not ready and now - sent_wall >= PROGRESS_REPEAT_S):
+                        quiet and now - sent_wall >= PROGRESS_REPEAT_S):
                     # the repeat while idle: a heartbeat is one reliable sample, and one that
                     # never reached sim_clock would otherwise hold the run at that tick for good
                     progress.publish(codec.encode(last_ns[0]))

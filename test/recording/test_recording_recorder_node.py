@@ -295,3 +295,62 @@ def test_exception_in_callback_still_closes_the_bag(ros_context, tmp_path):
     with BagReader(tmp_path / "crash") as bag:
         assert not bag.truncated
         assert bag.topics["/vehicle/jerk"].message_count == 1
+
+
+def test_driver_reports_progress_while_clock_repeats_keep_waking_it(ros_context, tmp_path):
+    """The lockstep stall seen once in CI: an external controller's first ticks (the followed
+    topic) were missed, and the 0.1 s /clock repeats of the stalled run ended every wait of the
+    recorder driver, which then never counted itself idle and never reported the newest stamp
+    it held on the other topics. /clock every 30 ms here: the driver must still report it."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from dct_mount_sim.ros import topics as T
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dct_mount_sim.ros.recorder_driver", "--ros-args",
+         "-p", "use_sim_time:=true", "-p", f"output_dir:={tmp_path}", "-p", "bag_name:=quiet"],
+        cwd=REPO, env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    node = rclpy.create_node("quiet_test", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    reported = []
+    try:
+        clock_pub = node.create_publisher(type(clock_msg(0)), "/clock", 1000)
+        w_pub = node.create_publisher(WrenchStamped, "/mount/total_wrench", 1000)
+        node.create_subscription(
+            JointState, T.PROGRESS_TOPIC,
+            lambda m: reported.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec),
+            T.progress_qos())
+
+        def matched():
+            if proc.poll() is not None:
+                pytest.fail(f"recorder driver exited early: {proc.communicate()[1]}")
+            return clock_pub.get_subscription_count() >= 1 and w_pub.get_subscription_count() >= 1 and reported
+
+        spin_until(ex, matched, "recorder driver subscriptions and its first heartbeat")
+        stamp_ns = 50_000_000  # tick 50 of 1 ms; nothing is ever published on the followed topic
+        w = WrenchStamped()
+        w.header.stamp.sec, w.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        w_pub.publish(w)
+        deadline = time.monotonic() + 5.0
+        next_clock = time.monotonic()
+        while max(reported) < stamp_ns and time.monotonic() < deadline:
+            if time.monotonic() >= next_clock:  # a stalled run's /clock repeats, faster than 0.1 s
+                clock_pub.publish(clock_msg(0))
+                next_clock += 0.03
+            ex.spin_once(timeout_sec=0.005)
+        assert max(reported) >= stamp_ns, f"progress stayed at {max(reported)} ns"
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        node.destroy_node()
+        ex.shutdown()
+    assert proc.returncode == 0
