@@ -12,6 +12,8 @@ import json
 import signal
 import sys
 
+from dct_mount_sim.ros import topics as T
+
 from .launcher import (
     DEFAULT_SCHED,
     EXIT_CONFIG,
@@ -45,8 +47,10 @@ def add_launch_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.add_argument("--h-comm", dest="h_comm_s", type=float, default=0.0,
                         help="communication step in s (default: cosim.h_comm_s)")
     parser.add_argument("--vehicle-config", default="", help="alternative vehicle YAML")
-    parser.add_argument("--lead-ticks", type=int, default=100, help="lockstep lead past /clock (1 = clock-gated)")
-    parser.add_argument("--clock-period-ticks", type=int, default=25, help="publish /clock every N ticks")
+    parser.add_argument("--lead-ticks", type=int, default=T.DEFAULT_LEAD_TICKS,
+                        help=f"lockstep lead past /clock (1 = clock-gated; default {T.DEFAULT_LEAD_TICKS})")
+    parser.add_argument("--clock-period-ticks", type=int, default=T.DEFAULT_CLOCK_PERIOD_TICKS,
+                        help=f"publish /clock every N ticks (default {T.DEFAULT_CLOCK_PERIOD_TICKS})")
     parser.add_argument("--human-period-ticks", type=int, default=1,
                         help="publish the human-facing topics every N ticks (default 1)")
     parser.add_argument("--human-burst-ticks", type=int, default=None,

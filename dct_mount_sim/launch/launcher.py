@@ -411,7 +411,8 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
           no_mount: bool = False, overrides=(), without=(), domain_id: int | None = None,
           discovery: str = "localhost", timeout_s: float = 10.0, *, record: bool = True,
           backend: str = B.DEFAULT_BACKEND, vehicle_config: str = "", h_comm_s: float = 0.0,
-          lead_ticks: int = 100, clock_period_ticks: int = 25, human_period_ticks: int = 1,
+          lead_ticks: int = T.DEFAULT_LEAD_TICKS, clock_period_ticks: int = T.DEFAULT_CLOCK_PERIOD_TICKS,
+          human_period_ticks: int = 1,
           human_burst_ticks: int | None = None, sched: str = DEFAULT_SCHED,
           loop: str = "waitset", keep_run_dir: bool = False, bags_root: str = "bags", record_pace: bool = True,
           command_status: bool | None = None,
@@ -490,8 +491,8 @@ def start(scenario: str, single_process: bool = False, rtf: float = 0.0, record_
         human_burst_ticks = HUMAN_BURST_RECORDING if record else 1
     if sched not in SCHED_POLICIES:
         raise LaunchError(f"sched: must be one of {', '.join(SCHED_POLICIES)}, got '{sched}'")
-    if not 1 <= human_burst_ticks <= T.HUMAN_QOS_DEPTH // 20:
-        raise LaunchError(f"human_burst_ticks: must be in 1..{T.HUMAN_QOS_DEPTH // 20}, got {human_burst_ticks}")
+    if not 1 <= human_burst_ticks <= T.MAX_HUMAN_BURST_TICKS:
+        raise LaunchError(f"human_burst_ticks: must be in 1..{T.MAX_HUMAN_BURST_TICKS}, got {human_burst_ticks}")
     if loop not in ("waitset", "executor", "events"):
         raise LaunchError(f"loop: must be waitset, executor or events, got '{loop}'")
     domain = default_domain_id() if domain_id is None else int(domain_id)

@@ -104,7 +104,7 @@ class Participant:
     """
 
     def __init__(self, node, unit_name: str, config, units: dict, n_ticks: int, timeout_s: float = 10.0,
-                 lead_ticks: int = 100, results_dir: str = "", topic_names: dict | None = None,
+                 lead_ticks: int = T.DEFAULT_LEAD_TICKS, results_dir: str = "", topic_names: dict | None = None,
                  on_outputs=None, progress_period_ticks: int = 10):
         from sensor_msgs.msg import JointState
 
@@ -417,8 +417,9 @@ class SimClock:
 
     HEARTBEAT_S = 0.1
 
-    def __init__(self, node, config, units: dict, n_ticks: int, rtf: float = 0.0, lead_ticks: int = 100,
-                 clock_period_ticks: int = 25, timeout_s: float = 10.0, status_period_s: float = 0.5,
+    def __init__(self, node, config, units: dict, n_ticks: int, rtf: float = 0.0,
+                 lead_ticks: int = T.DEFAULT_LEAD_TICKS, clock_period_ticks: int = T.DEFAULT_CLOCK_PERIOD_TICKS,
+                 timeout_s: float = 10.0, status_period_s: float = 0.5,
                  wait_for_subscribers=(), linger_s: float = 0.5, topic_names: dict | None = None,
                  summary_file: str = "", external=(), start_delay_s: float = 0.0, followers=()):
         from diagnostic_msgs.msg import DiagnosticArray

@@ -79,7 +79,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                       if t not in (T.CLOCK_TOPIC, T.STATUS_TOPIC)}
     progress.publish(codec.encode(0))  # present: sim_clock may grant tick 0
     sent_ns, sent_wall = 0, time.monotonic()
-    last_data_wall = time.monotonic()  # the last take on a followed or node-stamped topic
+    last_data_wall = time.monotonic()  # end of the last wake that took a followed or node-stamped message
     subs = list(node.subscriptions)
     next_housekeeping = time.monotonic()
     clock = node.get_clock()
@@ -126,6 +126,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
             while stop.signum is None and time.monotonic() < next_housekeeping:
                 ws.wait(100_000_000)
                 ready = set(ws.get_ready_entities("subscription"))
+                took_data = False  # a message on a followed or node-stamped topic in this wake
                 # every ready subscription gets up to BATCH messages, then the wait set is
                 # refreshed (returns at once while anything is ready): no topic can starve
                 for s, handle, msg_type, raw, topic, kind, recorded in entries:
@@ -135,17 +136,17 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                         taken = handle.take_message(msg_type, raw)
                         if taken is None:
                             break
-                        if kind in ("follow", "stamped"):
-                            last_data_wall = time.monotonic()
                         if kind == "follow":
                             ns = cdr.decode_stamp(taken[0])
                             if ns > last_ns[0]:
                                 last_ns[0] = override_ns[0] = ns
                                 clock.set_ros_time_override(Time(nanoseconds=ns))
+                            took_data = True
                         elif kind == "time":
                             continue  # time comes from the followed topic (finer than /clock)
                         elif kind == "stamped":
                             newest_raw[topic] = taken[0]  # decoded only when idle (below)
+                            took_data = True
                         if recorded:
                             # = the subscription callback with the clock's now(): the override
                             # under sim time, the system time otherwise
@@ -153,6 +154,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                         else:
                             _dispatch(s, taken)
                 now = time.monotonic()
+                if took_data:
+                    last_data_wall = now
                 quiet = now - last_data_wall >= QUIET_S
                 if quiet and newest_raw:
                     # no data for QUIET_S with everything taken, but the followed topic may lag

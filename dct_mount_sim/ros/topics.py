@@ -188,6 +188,13 @@ def recorded_topics() -> dict[str, str]:
 PORT_QOS_DEPTH = 1000
 """History depth of port topics (ticks). Must exceed twice the lockstep lead."""
 HUMAN_QOS_DEPTH = 1000
+MAX_HUMAN_BURST_TICKS = HUMAN_QOS_DEPTH // 20
+"""Largest ``human_burst_ticks``: a held burst (up to 20 human messages per tick of a node) must
+fit the subscribers' keep-last history."""
+DEFAULT_LEAD_TICKS = 100
+"""Default ``lead_ticks`` (node parameter, launcher, ``launch --lead-ticks``; docs/lockstep.md)."""
+DEFAULT_CLOCK_PERIOD_TICKS = 25
+"""Default ``clock_period_ticks`` (node parameter, launcher, ``launch --clock-period-ticks``)."""
 
 
 def port_qos():

@@ -36,8 +36,8 @@ COMMON_PARAMS: dict[str, tuple[object, str]] = {
     "h_comm_s": (0.0, "communication step in s (0 = cosim.h_comm_s of the config)"),
     "backend": (B.DEFAULT_BACKEND, "module giving load_config and build_units"),
     "timeout_s": (10.0, "wall seconds without lockstep progress before failing"),
-    "lead_ticks": (100, "how many ticks a participant may run ahead of /clock (1 = clock-gated)"),
-    "clock_period_ticks": (25, "sim_clock publishes /clock every this many ticks"),
+    "lead_ticks": (T.DEFAULT_LEAD_TICKS, "how many ticks a participant may run ahead of /clock (1 = clock-gated)"),
+    "clock_period_ticks": (T.DEFAULT_CLOCK_PERIOD_TICKS, "sim_clock publishes /clock every this many ticks"),
     "loop": ("waitset", "wait loop: waitset | executor | events"),
 }
 
@@ -139,8 +139,8 @@ class ParticipantNode(Node):
             raise ParamError(f"human_topics: must be auto, always or off, got '{self.params['human_topics']}'")
         if self.params["human_period_ticks"] < 1:
             raise ParamError(f"human_period_ticks: must be >= 1, got {self.params['human_period_ticks']}")
-        if not 1 <= self.params["human_burst_ticks"] <= T.HUMAN_QOS_DEPTH // 20:
-            raise ParamError(f"human_burst_ticks: must be in 1..{T.HUMAN_QOS_DEPTH // 20}, "
+        if not 1 <= self.params["human_burst_ticks"] <= T.MAX_HUMAN_BURST_TICKS:
+            raise ParamError(f"human_burst_ticks: must be in 1..{T.MAX_HUMAN_BURST_TICKS}, "
                              f"got {self.params['human_burst_ticks']}")
         self.config, self.units, self.n_ticks = load_backend(self.params)
         if self.UNIT not in self.units:
