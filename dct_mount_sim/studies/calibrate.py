@@ -74,18 +74,17 @@ def frequency_rise_term(freqs_hz, margin_hz: float = RISE_MARGIN_HZ) -> float:
 
 def _cal_key(t) -> tuple:
     """Calibration run key of a validation :class:`~.validation.Target` (formatted set values)."""
-    return (t.scenario, t.mount, tuple((k, K.format_value(K.parse_number(v, k))) for k, v in t.set))
+    return (t.scenario, t.mount, t.formatted_set)
 
 
 def direction_rows(scenarios) -> list:
     """The validation rows with a direction check whose scenario is in ``scenarios``, and the
     rows they refer to (:data:`.validation.PAPER_TARGETS` order)."""
-    from .validation import PAPER_TARGETS, targets_by_id
+    from .validation import PAPER_TARGETS
 
-    by_id = targets_by_id()
     checked = [t for t in PAPER_TARGETS if t.scenario in scenarios and t.ref is not None]
     need = {t.id for t in checked} | {t.ref for t in checked}
-    return [by_id[i] for i in [t.id for t in PAPER_TARGETS] if i in need]
+    return [t for t in PAPER_TARGETS if t.id in need]
 
 
 def direction_term(rows_targets, results_by_cal_key) -> tuple[float, list]:
@@ -103,11 +102,7 @@ def rising_frequency_runs() -> list[tuple[tuple, str]]:
     from .validation import STIFFNESS_SWEEP, targets_by_id
 
     by_id = targets_by_id()
-    out = []
-    for tid in STIFFNESS_SWEEP:
-        t = by_id[tid]
-        out.append((_cal_key(t), t.window))
-    return out
+    return [(_cal_key(by_id[tid]), by_id[tid].window) for tid in STIFFNESS_SWEEP]
 
 
 @dataclass(frozen=True)
@@ -169,8 +164,7 @@ def paper_targets() -> list[CalTarget]:
     for t in PAPER_TARGETS:
         if t.paper is None:
             continue
-        sets = tuple((k, K.format_value(K.parse_number(v, k))) for k, v in t.set)
-        out.append(CalTarget(t.id, t.scenario, t.window, t.mount, t.metric, float(t.paper), sets))
+        out.append(CalTarget(t.id, t.scenario, t.window, t.mount, t.metric, float(t.paper), t.formatted_set))
     return out
 
 
@@ -266,13 +260,19 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
                              f"({', '.join(names) or 'none'})")
     first = cfgs[tgts[0].scenario]
     infos = {key: K.resolve_key(first, key) for key, _, _ in bnds}
-    clash = [k for t in tgts for k, _ in t.set if any(infos[b].base == k for b in infos)]
-    if clash:
-        raise InputError(f"--vary {clash[0]}: also set by a target (target overrides are absolute)")
     sweep = rising_frequency_runs() if require_rising_frequency else []
-    swept = [k for rk, _ in sweep for k, _ in rk[2] if any(infos[b].base == k for b in infos)]
-    if swept:
-        raise InputError(f"--vary {swept[0]}: --require-rising-frequency sweeps it (x1/3, x1, x3)")
+    dir_rows = direction_rows({t.scenario for t in tgts}) if require_directions else []
+    if require_directions and not dir_rows:
+        raise InputError("--require-directions: no validation row with a direction check in the targets' scenarios")
+    varied = {info.base for info in infos.values()}
+    for set_keys, why in (([k for t in tgts for k, _ in t.set], "also set by a target (target overrides are absolute)"),
+                          ([k for rk, _ in sweep for k, _ in rk[2]],
+                           "--require-rising-frequency sweeps it (x1/3, x1, x3)"),
+                          ([k for t in dir_rows for k, _ in t.set],
+                           "--require-directions runs the validation rows that set it")):
+        hit = [k for k in set_keys if k in varied]
+        if hit:
+            raise InputError(f"--vary {hit[0]}: {why}")
     for (scen, _, _), win in sweep:
         if scen not in cfgs:
             cfgs[scen] = load_config(scen, base, vehicle_path=vehicle_path)
@@ -280,13 +280,6 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
             raise InputError(f"--require-rising-frequency: scenario {scen} has no window '{win}'")
     space = SearchSpace(infos, bnds)
     baseline_set = {k: infos[k].current for k in space.keys}
-    dir_rows = direction_rows({t.scenario for t in tgts}) if require_directions else []
-    if require_directions and not dir_rows:
-        raise InputError("--require-directions: no validation row with a direction check in the targets' scenarios")
-    varied_bases = {infos[b].base for b in infos}
-    clash_dir = [k for t in dir_rows for k, _ in t.set if k in varied_bases]
-    if clash_dir:
-        raise InputError(f"--vary {clash_dir[0]}: --require-directions runs the validation rows that set it")
     run_keys = sorted({t.run_key for t in tgts} | {rk for rk, _ in sweep} | {_cal_key(t) for t in dir_rows}, key=str)
     npop = population_size(space, popsize)
     budget = (maxiter + 1) * npop + 1

@@ -58,6 +58,13 @@ class Target:
     def run_key(self) -> tuple:
         return (self.scenario, self.mount, self.set)
 
+    @property
+    def formatted_set(self) -> tuple:
+        """``set`` with the values as ``--set`` text (``1/3`` -> ``repr(1 / 3)``)."""
+        from . import keys as K
+
+        return tuple((k, K.format_value(K.parse_number(v, k))) for k, v in self.set)
+
 
 def _t(id_, scen, win, mount, paper, **kw) -> Target:
     return Target(id_, scen, win, mount, paper, **kw)
@@ -139,7 +146,7 @@ def run_specs_for(targets, overrides=(), vehicle_path=None) -> tuple[list, dict]
     for t in targets:
         if t.run_key in index:
             continue
-        extra = [f"{k}={K.format_value(K.parse_number(v, k))}" for k, v in t.set]
+        extra = [f"{k}={v}" for k, v in t.formatted_set]
         index[t.run_key] = len(specs)
         specs.append(CaseSpec(t.scenario, tuple(base + extra), t.mount == "rigid", vehicle_path,
                               {k: v for k, v in t.set} | {"scenario": t.scenario, "mount": t.mount},
