@@ -33,7 +33,8 @@ times per second for parameter services and the nodes' TimeSource.
 
 Modules: :mod:`.agent` (the base both agents share), :mod:`.participant` (:class:`Participant`),
 :mod:`.clock` (:class:`SimClock`), :mod:`.status` (what sim_clock reports), :mod:`.waitloop`
-(:class:`LockstepLoop`), :mod:`.stop` (:class:`StopRequest`), :mod:`.graph` (publishers of a
+(:class:`LockstepLoop`), :mod:`.intra` (:class:`LocalBus`, the intra-process path between the
+participants of one process), :mod:`.stop` (:class:`StopRequest`), :mod:`.graph` (publishers of a
 topic, domain conflicts), :mod:`.startup` (start-up limit, warm-up), :mod:`.messages` (stamps,
 the ``/clock`` type) and :mod:`.errors` (exit codes, error types). The names below are
 re-exported here; nothing imports rclpy on import.
@@ -51,6 +52,7 @@ from .graph import (
     publisher_nodes,
     settle_discovery,
 )
+from .intra import LocalBus
 from .messages import clock_type, set_stamp, stamp_ns
 from .participant import Participant
 from .startup import DEFAULT_STARTUP_TIMEOUT_S, tick0_inputs, warm_up_units
@@ -59,7 +61,8 @@ from .waitloop import LockstepLoop
 
 __all__ = [
     "DEFAULT_STARTUP_TIMEOUT_S", "DISCOVERY_SETTLE_S", "EXCLUSIVE_CHECK_S", "EXIT_CONFIG", "EXIT_LOCKSTEP",
-    "EXIT_OK", "EXIT_UNIT", "UNKNOWN_NODE", "DomainConflict", "LockstepError", "LockstepLoop", "Participant",
+    "EXIT_OK", "EXIT_UNIT", "UNKNOWN_NODE", "DomainConflict", "LocalBus", "LockstepError", "LockstepLoop",
+    "Participant",
     "SimClock", "StopRequest", "check_unowned", "clock_type", "progress_topic_of", "publisher_nodes",
     "set_stamp", "settle_discovery", "stamp_ns", "tick0_inputs", "warm_up_units",
 ]

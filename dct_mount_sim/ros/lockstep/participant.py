@@ -50,12 +50,16 @@ class Participant(Agent):
     startup_timeout_s : float
         Wall seconds allowed from creation to the first grant (warm-up, waiting for the other
         participants and the recorder); ``timeout_s`` applies from the first grant on.
+    bus : :class:`~.intra.LocalBus` or None
+        The process's intra-process path: inputs produced by a unit of the same process come
+        from it instead of a DDS subscription, and every output is handed to its local
+        consumers as well as published.
     """
 
     def __init__(self, node, unit_name: str, config, units: dict, n_ticks: int, timeout_s: float = 10.0,
                  lead_ticks: int = T.DEFAULT_LEAD_TICKS, results_dir: str = "", topic_names: dict | None = None,
                  on_outputs=None, progress_period_ticks: int = 10,
-                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S):
+                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S, bus=None):
         from sensor_msgs.msg import JointState
 
         super().__init__(node, config, units, n_ticks, timeout_s, startup_timeout_s, lead_ticks)
@@ -83,12 +87,25 @@ class Participant(Agent):
             off, size = next((o, z) for p, o, z in ot.ports if p == spec.name)
             self._in_slices.append((spec.name, in_topics.index(ot), off, size))
         qos = T.port_qos()
+        self.bus = bus
+        self.local_inputs: list[str] = []
+        """Input topics taken from the bus (their producer runs in this process)."""
+
+        def subscribe(topic, handler):
+            sub = node.create_subscription(JointState, topic, handler, qos, raw=True)
+            self.subscriptions.append((sub, handler))
+            if topic in self.local_inputs:
+                self.local_inputs.remove(topic)
+
         for i, ot in enumerate(in_topics):
             topic = topic_names.get(ot.key, ot.topic)
             self._in_info.append((topic, ot))
             handler = self._make_topic_handler(i)
-            sub = node.create_subscription(JointState, topic, handler, qos, raw=True)
-            self.subscriptions.append((sub, handler))
+            if bus is not None and bus.is_local(ot.unit):
+                self.local_inputs.append(topic)
+                bus.subscribe(topic, handler, lambda topic=topic, handler=handler: subscribe(topic, handler))
+            else:
+                subscribe(topic, handler)
         # grant
         self.clock_tick = -1
         self._grant_sub = node.create_subscription(
@@ -105,7 +122,7 @@ class Participant(Agent):
             sizes = (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size)
             codec = cdr.JointStateCodec(ot.names, sizes)
             self._pubs.append((tuple(p for p, _o, _s in ot.ports), node.create_publisher(JointState, topic, qos),
-                               codec, ot.field))
+                               codec, ot.field, bus.handlers(topic) if bus is not None else []))
         self._out_specs = list(self.unit.outputs)
         # progress heartbeat for sim_clock: every progress_period_ticks ticks and at the end
         self.progress_period = int(progress_period_ticks)
@@ -237,12 +254,12 @@ class Participant(Agent):
 
     def _publish(self, k: int, out: dict) -> None:
         ns = k * self.h_ns
-        for ports, pub, codec, field in self._pubs:
+        for ports, pub, codec, field, local in self._pubs:
             vec = out[ports[0]] if len(ports) == 1 else np.concatenate([out[p] for p in ports])
-            if field == "position":
-                pub.publish(codec.encode(ns, vec))
-            else:
-                pub.publish(codec.encode(ns, (), (), vec))
+            data = codec.encode(ns, vec) if field == "position" else codec.encode(ns, (), (), vec)
+            pub.publish(data)
+            if local:  # consumers in this process: the same bytes, without the middleware
+                self.bus.deliver(local, data)
         if self._results is not None:
             self._results.add(k, out)
         if k % self.progress_period == 0 or k == self.n_ticks:

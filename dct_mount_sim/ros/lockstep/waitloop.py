@@ -30,19 +30,26 @@ class LockstepLoop:
         (rclpy.experimental.EventsExecutor.spin_once) — the latter two for comparison.
     stop : StopRequest
         Signal flag.
+    bus : :class:`~.intra.LocalBus` or None
+        The intra-process path of these agents: closed when the loop starts (unmatched
+        registrations get their DDS subscriptions); after a pass that delivered a message
+        through it, the agents are polled again at once (no wait set wake-up announces it).
     """
 
     MAX_WAIT_S = 0.1
     HOUSEKEEPING_S = 1.0
     """Wall period of the executor pass for parameter services and TimeSource (a pass costs ~1 ms)."""
 
-    def __init__(self, nodes, agents, mode: str = "waitset", stop: StopRequest | None = None):
+    def __init__(self, nodes, agents, mode: str = "waitset", stop: StopRequest | None = None, bus=None):
         if mode not in ("waitset", "executor", "events"):
             raise ValueError(f"loop: must be waitset, executor or events, got '{mode}'")
         self.nodes = list(nodes)
         self.agents = list(agents)
         self.mode = mode
         self.stop = stop or StopRequest()
+        self.bus = bus
+        if bus is not None and not bus.closed:
+            bus.close()
         if mode == "events":
             from rclpy.experimental import EventsExecutor
 
@@ -55,13 +62,18 @@ class LockstepLoop:
             self.executor.add_node(n)
 
     def _poll_all(self) -> float | None:
-        now = time.monotonic()
-        deadline = None
-        for a in self.agents:
-            d = a.poll(now)
-            if d is not None and (deadline is None or d < deadline):
-                deadline = d
-        return deadline
+        bus = self.bus
+        while True:
+            if bus is not None:
+                bus.pending = False
+            now = time.monotonic()
+            deadline = None
+            for a in self.agents:
+                d = a.poll(now)
+                if d is not None and (deadline is None or d < deadline):
+                    deadline = d
+            if bus is None or not bus.pending or self.stop.signum is not None:
+                return deadline
 
     def _status(self):
         """None while running, else (exit code, error message or None)."""

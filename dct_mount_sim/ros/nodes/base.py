@@ -126,7 +126,8 @@ class ParticipantNode(Node):
 
     UNIT = ""
 
-    def __init__(self, node_name: str | None = None, **kwargs):
+    def __init__(self, node_name: str | None = None, bus=None, **kwargs):
+        """``bus``: the process's :class:`~..lockstep.LocalBus` (intra-process path), or None."""
         import time
 
         super().__init__(node_name or self.UNIT, **kwargs)
@@ -180,7 +181,7 @@ class ParticipantNode(Node):
             lead_ticks=self.params["lead_ticks"], results_dir=self.params["results_dir"],
             topic_names=self.topic_names,
             on_outputs=on_outputs, progress_period_ticks=self.params["clock_period_ticks"],
-            startup_timeout_s=self.params["startup_timeout_s"])
+            startup_timeout_s=self.params["startup_timeout_s"], bus=bus)
         self.h_ns = self.participant.h_ns
         if self.params["wait_for_recorder"]:
             self.participant.start_gate = self._recorder_gate()
@@ -274,16 +275,18 @@ class ParticipantNode(Node):
 
     def _recorder_gate(self):
         """Callable: every human-facing publisher has a subscriber, every command topic its
-        consumer units plus one (the recorder)."""
+        consumer units in other processes plus one (the recorder); a consumer in this process
+        takes the topic from the bus, not through a subscription."""
         needs = [(p, 1) for p in self._human_pubs]
         ports = T.port_table(self.units)
         for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
             if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
                 continue
             carried = {p for p, _o, _s in ot.ports}
+            bus = self.participant.bus
             consumers = {u for u, un in self.units.items() for s in un.inputs
-                         if s.name in carried and ports[s.name] == ot}
-            pub = next(pb for names, pb, _c, _f in self.participant._pubs if names[0] == ot.ports[0][0])
+                         if s.name in carried and ports[s.name] == ot and not (bus is not None and bus.is_local(u))}
+            pub = next(pb for names, pb, _c, _f, _l in self.participant._pubs if names[0] == ot.ports[0][0])
             needs.append((pub, len(consumers) + 1))
         return lambda: all(p.get_subscription_count() >= n for p, n in needs)
 
@@ -333,10 +336,13 @@ def run_main(factories, args=None, what: str = "") -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     code = 0
+    # the intra-process path between the participants of this process (lockstep.intra)
+    bus = L.LocalBus(getattr(f, "UNIT", "") for f in factories if isinstance(f, type)
+                     and issubclass(f, ParticipantNode))
     try:
         try:
             for f in factories:
-                nodes.append(f())
+                nodes.append(f(bus=bus) if isinstance(f, type) and issubclass(f, ParticipantNode) else f())
         except ParamError as exc:
             print(f"{what or 'node'}: {exc}", file=sys.stderr, flush=True)
             return L.EXIT_CONFIG
@@ -344,7 +350,7 @@ def run_main(factories, args=None, what: str = "") -> int:
             print(f"error: {exc}", file=sys.stderr, flush=True)
             return L.EXIT_LOCKSTEP
         agents = [getattr(n, "participant", None) or n.clock for n in nodes]
-        loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop)
+        loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop, bus=bus)
         code, error = loop.run()
         for n in nodes:
             if code == L.EXIT_OK and hasattr(n, "finish_human"):
