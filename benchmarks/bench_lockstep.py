@@ -17,12 +17,15 @@ start-up:
 With ``--layouts per-node,single,...`` it runs only the layout table instead: for each
 ``launch --layout`` (which nodes share a process), the real units and the testing units (the
 middleware floor of the same layout), with and without recording, interleaved round by round,
-and prints them side by side with the real / floor ratio.
+and prints them side by side with the real / floor ratio and the CPU per tick; with
+``--controller`` also the real units with one outside controller process attached
+(``without shift_controller`` and ``examples/minimal_controller.py`` on ``dct_mount_sim.client``).
 
 Usage::
 
     .venv/bin/python benchmarks/bench_lockstep.py [--duration 2.0] [--repeat 3] [--quick] [--loops]
     .venv/bin/python benchmarks/bench_lockstep.py --layouts per-node,single,plant-control,units-clock
+    .venv/bin/python benchmarks/bench_lockstep.py --layouts per-node,physics-clock --controller --no-record-cases
 
 The machine is shared and noisy: each case runs ``--repeat`` times and the best and median
 figures are printed. Real time at 1 ms is 1000 ticks/s.
@@ -92,39 +95,105 @@ def run_case(label: str, repeat: int, duration: float, domain: int, backend: str
     return {"label": label, "best": best, "median": med}
 
 
+def _launch_with_controller(duration, record, domain, kw):
+    """A launch without the built-in shift controller, with examples/minimal_controller.py (on
+    dct_mount_sim.client) as the outside controller process; (rc, handle, controller CPU s)."""
+    import subprocess
+
+    from dct_mount_sim.launch.supervisor import child_env
+
+    example = os.path.join(os.path.dirname(__file__), "..", "examples", "minimal_controller.py")
+    with tempfile.TemporaryDirectory(prefix="bench_lockstep_") as tmp:
+        h = start("start", overrides=[f"scenario.duration_s={duration}"], rtf=0.0, record=record,
+                  record_dir=os.path.join(tmp, "bag") if record else None, domain_id=domain, timeout_s=60.0,
+                  without=("shift_controller",), **kw)
+        ctrl = subprocess.Popen([sys.executable, example, f"scenario.duration_s={duration}"],
+                                env=child_env(domain, "localhost"), stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        rc = h.wait(timeout=600)
+        if rc is None:
+            h.stop()
+        usage, deadline = None, time.monotonic() + (5.0 if rc != 0 else 30.0)
+        while usage is None:
+            pid, status, ru = os.wait4(ctrl.pid, os.WNOHANG)
+            if pid:
+                usage, ctrl.returncode = ru, os.waitstatus_to_exitcode(status)
+            elif time.monotonic() > deadline:
+                ctrl.kill()
+                deadline = float("inf")
+            else:
+                time.sleep(0.05)
+        if ctrl.returncode != 0 and rc == 0:
+            rc = 1
+        return rc, h, usage.ru_utime + usage.ru_stime
+
+
 def layout_table(args) -> int:
-    """Each layout against the floor of the same layout, side by side in one run (interleaved)."""
+    """Each layout against the floor of the same layout, side by side in one run (interleaved);
+    with ``--controller`` also each layout's real units with an outside controller process."""
     layouts = args.layouts.split(",")
     records = (True,) if args.no_record_cases else (True, False)
-    cases = [(lay, rec, be) for rec in records for lay in layouts for be in ("dct_mount_sim", TESTING)]
+    kinds = ("dct_mount_sim", TESTING) + (("controller",) if args.controller else ())
+    cases = [(lay, rec, be) for rec in records for lay in layouts for be in kinds]
     rates: dict = {c: [] for c in cases}
+    cpus: dict = {c: [] for c in cases}
+    base: dict = {}
     print(f"layout benchmark: {args.duration} s sim per run, 1 ms exchange, free-running, best/median of "
           f"{args.repeat} (interleaved); {os.cpu_count()} CPUs; load {os.getloadavg()[0]:.2f}", flush=True)
     t0 = time.monotonic()
+
+    def one(lay, rec, be, duration):
+        if be == "controller":
+            rc, h, ctrl_cpu = _launch_with_controller(duration, rec, args.domain_id, {"layout": lay})
+        else:
+            rc, h = _launch("start" if be == "dct_mount_sim" else "dummy", be, duration, rec, args.domain_id,
+                            {"layout": lay})
+            ctrl_cpu = 0.0
+        return rc, h, sum(h.result.get("cpu_s", {}).values()) + ctrl_cpu if h.result else 0.0
+
     for _ in range(args.repeat):
-        for lay, rec, be in cases:
-            scenario = "start" if be == "dct_mount_sim" else "dummy"
+        for c in cases:
+            lay, rec, be = c
             try:
-                rc, h = _launch(scenario, be, args.duration, rec, args.domain_id, {"layout": lay})
+                if c not in base:  # CPU of a 1-tick run: start-up and shutdown, taken off below
+                    rc, h, cpu = one(lay, rec, be, 0.001)
+                    base[c] = (cpu, h.n_ticks) if rc == 0 else None
+                rc, h, cpu = one(lay, rec, be, args.duration)
             except LaunchError as exc:
                 print(f"{lay}: {exc}")
                 return 2
             if rc != 0:
                 print(f"{lay} {'recording' if rec else 'no recording'} {be}: FAILED: {h.error}", flush=True)
-                rates[(lay, rec, be)].append(0.0)
+                rates[c].append(0.0)
                 continue
             if rec and not h.result.get("recording_complete"):
                 print(f"{lay} recording {be}: bag incomplete: {h.result.get('recording_missing')}", flush=True)
-            rates[(lay, rec, be)].append(float(h.result.get("ticks_per_s") or 0.0))
-    print(f"\n{'layout':<16} {'recording':<9} {'real best':>9} {'median':>7} {'floor best':>10} {'median':>7} "
-          f"{'real/floor (median)':>19}")
+            rates[c].append(float(h.result.get("ticks_per_s") or 0.0))
+            if base.get(c):
+                cpus[c].append((cpu - base[c][0]) / max(h.n_ticks - base[c][1], 1) * 1e3)
+
+    def med(c, what):
+        v = what[c]
+        return statistics.median(v) if v else float("nan")
+
+    ctrl = f" {'+controller best':>16} {'median':>7} {'CPU':>5}" if args.controller else ""
+    print(f"\n{'layout':<44} {'rec':<5} {'real best':>9} {'median':>7} {'CPU':>5} {'floor best':>10} "
+          f"{'median':>7} {'CPU':>5} {'real/floor':>10}{ctrl}")
     for rec in records:
         for lay in layouts:
-            real, floor = rates[(lay, rec, "dct_mount_sim")], rates[(lay, rec, TESTING)]
-            rm, fm = statistics.median(real), statistics.median(floor)
-            print(f"{lay:<16} {str(rec):<9} {max(real):9.0f} {rm:7.0f} {max(floor):10.0f} {fm:7.0f} "
-                  f"{rm / fm if fm > 0 else float('nan'):19.2f}")
-    print("ticks/s of the lockstep phase (first grant to last tick); 1000 ticks/s = 1.0x real time at 1 ms")
+            r, f = (lay, rec, "dct_mount_sim"), (lay, rec, TESTING)
+            rm, fm = med(r, rates), med(f, rates)
+            line = (f"{lay:<44} {str(rec):<5} {max(rates[r]):9.0f} {rm:7.0f} {med(r, cpus):5.2f} "
+                    f"{max(rates[f]):10.0f} {fm:7.0f} {med(f, cpus):5.2f} {rm / fm if fm > 0 else float('nan'):10.2f}")
+            if args.controller:
+                k = (lay, rec, "controller")
+                line += f" {max(rates[k]):16.0f} {med(k, rates):7.0f} {med(k, cpus):5.2f}"
+            print(line)
+    print("ticks/s of the lockstep phase (first grant to last tick); 1000 ticks/s = 1.0x real time at 1 ms; "
+          "CPU = ms of CPU per tick of all processes together (median; a 1-tick run of the same case taken off)")
+    if args.controller:
+        print("+controller: the real units without shift_controller, examples/minimal_controller.py "
+              "(dct_mount_sim.client) as an outside process; its CPU is included")
     print(f"load average after: {os.getloadavg()[0]:.2f}; total wall time {time.monotonic() - t0:.0f} s")
     return 0
 
@@ -138,6 +207,8 @@ def main(argv=None) -> int:
     ap.add_argument("--domain-id", type=int, default=100, help="ROS_DOMAIN_ID of the runs (default 100)")
     ap.add_argument("--layouts", default=None, help="comma-separated launch --layout values: the layout table only")
     ap.add_argument("--no-record-cases", action="store_true", help="layout table: only the recorded runs")
+    ap.add_argument("--controller", action="store_true",
+                    help="layout table: also each layout with an outside controller (examples/minimal_controller.py)")
     args = ap.parse_args(argv)
     if args.layouts:
         return layout_table(args)

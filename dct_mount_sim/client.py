@@ -1,7 +1,10 @@
 """Client library for outside nodes: a lockstep controller base class and a passive monitor.
 
-Both are plain rclpy underneath (one node, ``rclpy.spin_once``); nothing of the node set's
-internals is needed on the other side. docs/users.md shows a complete example of each.
+Both are plain rclpy underneath (one node); nothing of the node set's internals is needed on
+the other side. docs/users.md shows a complete example of each. The controller waits for the
+node set with ``rclpy.spin_once``, then steps on one persistent wait set over its subscriptions
+and takes the messages as CDR bytes (as the node set's own participants do: an executor pass
+per message would cap the run at a few hundred ticks per second).
 
 :class:`Controller` replaces one participant of the node set (by default the shift
 controller, started with ``dct-mount-sim launch SCENARIO --without shift_controller``). The
@@ -33,6 +36,7 @@ import time
 import numpy as np
 
 from .constants import NS
+from .ros import cdr
 from .ros import topics as T
 from .ros.backend import DEFAULT_BACKEND, BackendError, get_backend, h_ns, load, n_ticks
 from .ros.lockstep import EXIT_LOCKSTEP, EXIT_OK, EXIT_UNIT, publisher_nodes
@@ -172,6 +176,8 @@ class Controller:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
 
+        from .ros.lockstep.waitloop import TakeLoop
+
         own_init = not rclpy.ok()
         if own_init:
             rclpy.init(args=args)
@@ -183,8 +189,15 @@ class Controller:
             clock = [-1]
 
             def on_input(i, ot):
-                def cb(msg):
-                    k, rem = divmod(msg.header.stamp.sec * NS + msg.header.stamp.nanosec, self.h_ns)
+                slot = 2 if ot.field == "position" else 4
+
+                def cb(data: bytes):
+                    try:
+                        decoded = cdr.decode_joint_state(data)
+                    except (ValueError, IndexError, UnicodeDecodeError) as exc:
+                        self._fail(f"{self.unit}: malformed JointState on {ot.topic} (from {ot.unit}): {exc}")
+                        return
+                    k, rem = divmod(decoded[0], self.h_ns)
                     if rem:
                         self._fail(f"{self.unit}: message on {ot.topic} (from {ot.unit}) has stamp not a multiple "
                                    f"of h_comm_s = {self.h_ns} ns")
@@ -192,7 +205,7 @@ class Controller:
                         self._fail(f"{self.unit}: dropped tick on {ot.topic} (from {ot.unit}): got stamp of tick "
                                    f"{k}, expected {nxt[i]}")
                     elif k == nxt[i]:
-                        v = np.asarray(getattr(msg, ot.field), dtype=float)
+                        v = decoded[slot]
                         if v.shape != (ot.size,):
                             self._fail(f"{self.unit}: message on {ot.topic} (from {ot.unit}) has {v.size} values "
                                        f"in '{ot.field}', expected {ot.size}")
@@ -200,13 +213,16 @@ class Controller:
                         nxt[i] = k + 1
                 return cb
 
+            subs = []
             for i, ot in enumerate(self._in_topics):
-                node.create_subscription(JointState, ot.topic, on_input(i, ot), qos)
+                cb = on_input(i, ot)
+                subs.append((node.create_subscription(JointState, ot.topic, cb, qos, raw=True), cb))
 
-            def on_clock(msg):
-                clock[0] = max(clock[0], (msg.clock.sec * NS + msg.clock.nanosec) // self.h_ns)
+            def on_clock(data: bytes):
+                clock[0] = max(clock[0], cdr.decode_stamp(data) // self.h_ns)
 
-            node.create_subscription(Clock, T.CLOCK_TOPIC, on_clock, T.clock_grant_qos())
+            subs.append((node.create_subscription(Clock, T.CLOCK_TOPIC, on_clock, T.clock_grant_qos(), raw=True),
+                         on_clock))
             status_error = [None]
             from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
@@ -216,16 +232,16 @@ class Controller:
                     if st.name == "sim_clock" and lvl == DiagnosticStatus.ERROR:
                         status_error[0] = st.message
 
-            node.create_subscription(DiagnosticArray, T.STATUS_TOPIC, on_status, T.status_qos())
+            subs.append((node.create_subscription(DiagnosticArray, T.STATUS_TOPIC, on_status, T.status_qos()),
+                         on_status))
             pubs = [node.create_publisher(JointState, ot.topic, qos) for ot in self._out_topics]
+            codecs = [cdr.JointStateCodec(ot.names, (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size))
+                      for ot in self._out_topics]
 
             def publish(k, vecs):
-                for ot, pub, v in zip(self._out_topics, pubs, vecs, strict=True):
-                    msg = JointState()
-                    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * self.h_ns, NS)
-                    msg.name = list(ot.names)
-                    setattr(msg, ot.field, [float(x) for x in v])
-                    pub.publish(msg)
+                ns = k * self.h_ns
+                for ot, pub, codec, v in zip(self._out_topics, pubs, codecs, vecs, strict=True):
+                    pub.publish(codec.encode(ns, v) if ot.field == "position" else codec.encode(ns, (), (), v))
 
             # 1. wait until sim_clock and every consumer (recorder included) have matched
             t0 = time.monotonic()
@@ -259,39 +275,48 @@ class Controller:
                     self._fail(f"{self.unit}: initial() failed: {type(exc).__name__}: {exc}", EXIT_UNIT)
             last = time.monotonic()
             lead = T.DEFAULT_LEAD_TICKS
-            while self.error is None and rclpy.ok():
-                if status_error[0]:
-                    self._fail(f"{self.unit}: the node set failed: {status_error[0]}")
-                    break
-                stepped = False
-                while n < self.n_ticks and clock[0] >= 0 and n < clock[0] + lead and all(n in b for b in bufs):
-                    vecs = [b.pop(n) for b in bufs]
-                    inputs = {s.name: PortValues(s, vecs[i][sl]) for s, i, sl in self._in_index}
-                    try:
-                        vec = self._vectors(self.step(n * self.dt, inputs))
-                    except Exception as exc:  # noqa: BLE001 - the user's code: report it in one line
-                        self._fail(f"{self.unit}: step failed at tick {n} (t = {n * self.dt:g} s): "
-                                   f"{type(exc).__name__}: {' '.join(str(exc).split())}", EXIT_UNIT)
+            take = TakeLoop(node.context, subs)
+            next_housekeeping = last + 1.0
+            try:
+                while self.error is None and rclpy.ok():
+                    if status_error[0]:
+                        self._fail(f"{self.unit}: the node set failed: {status_error[0]}")
                         break
-                    publish(n + 1, vec)
-                    n += 1
-                    stepped = True
-                now = time.monotonic()
-                if stepped:
-                    last = now
-                if n >= self.n_ticks and clock[0] >= self.n_ticks:
-                    break  # everyone has consumed the last stamp
-                if now - last > 2 * self.timeout_s:
-                    if n >= self.n_ticks:
-                        self._fail(f"{self.unit}: finished all {self.n_ticks} ticks but sim_clock did not confirm "
-                                   f"the end on {T.CLOCK_TOPIC} within {2 * self.timeout_s:g} s")
-                    else:
-                        waiting = [f"{ot.unit} ({ot.topic}: {', '.join(p for p, _o, _s in ot.ports)})"
-                                   for ot, b in zip(self._in_topics, bufs, strict=True) if n not in b]
-                        self._fail(f"{self.unit}: no input for tick {n} within {2 * self.timeout_s:g} s: waiting for "
-                                   + (", ".join(waiting) if waiting else f"the grant ({T.CLOCK_TOPIC})"))
-                    break
-                rclpy.spin_once(node, timeout_sec=0.05 if not stepped else 0.0)
+                    stepped = False
+                    while n < self.n_ticks and clock[0] >= 0 and n < clock[0] + lead and all(n in b for b in bufs):
+                        vecs = [b.pop(n) for b in bufs]
+                        inputs = {s.name: PortValues(s, vecs[i][sl]) for s, i, sl in self._in_index}
+                        try:
+                            vec = self._vectors(self.step(n * self.dt, inputs))
+                        except Exception as exc:  # noqa: BLE001 - the user's code: report it in one line
+                            self._fail(f"{self.unit}: step failed at tick {n} (t = {n * self.dt:g} s): "
+                                       f"{type(exc).__name__}: {' '.join(str(exc).split())}", EXIT_UNIT)
+                            break
+                        publish(n + 1, vec)
+                        n += 1
+                        stepped = True
+                    now = time.monotonic()
+                    if stepped:
+                        last = now
+                    if n >= self.n_ticks and clock[0] >= self.n_ticks:
+                        break  # everyone has consumed the last stamp
+                    if now - last > 2 * self.timeout_s:
+                        if n >= self.n_ticks:
+                            self._fail(f"{self.unit}: finished all {self.n_ticks} ticks but sim_clock did not confirm "
+                                       f"the end on {T.CLOCK_TOPIC} within {2 * self.timeout_s:g} s")
+                        else:
+                            waiting = [f"{ot.unit} ({ot.topic}: {', '.join(p for p, _o, _s in ot.ports)})"
+                                       for ot, b in zip(self._in_topics, bufs, strict=True) if n not in b]
+                            what = ", ".join(waiting) if waiting else f"the grant ({T.CLOCK_TOPIC})"
+                            self._fail(f"{self.unit}: no input for tick {n} within {2 * self.timeout_s:g} s: "
+                                       f"waiting for {what}")
+                        break
+                    take.wait(0.05 if not stepped else 0.0)
+                    if now >= next_housekeeping:  # graph events, parameter services
+                        next_housekeeping = now + 1.0
+                        rclpy.spin_once(node, timeout_sec=0.0)
+            finally:
+                take.close()
             if self.error is None:
                 # 3. drain: every subscriber (the recorder) acknowledges every command
                 for pub in pubs:

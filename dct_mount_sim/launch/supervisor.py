@@ -292,7 +292,7 @@ class LaunchHandle:
                 self._shutdown()
                 self.returncode = EXIT_NODE_FAILED
                 return self.returncode
-        clock = [c for c in nodes if c.name == "sim_clock"]
+        clock = [c for c in nodes if "sim_clock" in (c.nodes or (c.name,))]  # alone or in a group
         if clock and clock[0].proc.poll() == 0:
             if self._clock_done_at is None:
                 self._clock_done_at = now
@@ -494,9 +494,9 @@ def start_children(handle: LaunchHandle, params: Path, env: dict, *, forking: bo
     logs.mkdir(exist_ok=True)
     ros_args = ["--ros-args", "--params-file", str(params)]
     py = python or sys.executable
-    setup = _child_setup_batch if sched == "batch" else _pdeathsig
+    batch = _child_setup_batch if sched == "batch" else _pdeathsig
 
-    def spawn(name, role, module, extra=(), nodes=()):
+    def spawn(name, role, module, extra=(), nodes=(), setup=batch):
         log = logs / f"{name}.log"
         if forking:
             proc = _fork_child(module, [module, *extra, *ros_args], env, log, setup)
@@ -518,11 +518,14 @@ def start_children(handle: LaunchHandle, params: Path, env: dict, *, forking: bo
         if comfort:
             spawn(COMFORT_NODE, "node", COMFORT_MODULE)
         for g in groups:
+            # paced to wall time, the clock's process keeps the normal policy: its deadline wake-up
+            # preempts a running SCHED_BATCH thread instead of waiting for its slice to end
+            setup = _pdeathsig if handle.rtf > 0 and "sim_clock" in g else batch
             if len(g) == 1:
-                spawn(g[0], "node", NODE_MODULES[g[0]])
+                spawn(g[0], "node", NODE_MODULES[g[0]], setup=setup)
             else:
                 name = "single_process" if len(groups) == 1 else "+".join(g)
-                spawn(name, "node", SINGLE_PROCESS_MODULE, ["--units", ",".join(g)], g)
+                spawn(name, "node", SINGLE_PROCESS_MODULE, ["--units", ",".join(g)], g, setup=setup)
     except OSError as exc:
         handle.request_stop()
         handle.poll()

@@ -20,6 +20,12 @@ from .messages import clock_type
 from .startup import DEFAULT_STARTUP_TIMEOUT_S, tick0_inputs
 
 
+def _resolved(node, topic: str) -> str:
+    """``topic`` after the node's remapping rules (the name DDS uses), the key on the bus."""
+    resolve = getattr(node, "resolve_topic_name", None)
+    return resolve(topic) if resolve is not None else topic
+
+
 class Participant(Agent):
     """Lockstep logic of one unit inside one rclpy node.
 
@@ -103,7 +109,8 @@ class Participant(Agent):
             handler = self._make_topic_handler(i)
             if bus is not None and bus.is_local(ot.unit):
                 self.local_inputs.append(topic)
-                bus.subscribe(topic, handler, lambda topic=topic, handler=handler: subscribe(topic, handler))
+                bus.subscribe(_resolved(node, topic), handler,
+                              lambda topic=topic, handler=handler: subscribe(topic, handler))
             else:
                 subscribe(topic, handler)
         # grant
@@ -122,7 +129,7 @@ class Participant(Agent):
             sizes = (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size)
             codec = cdr.JointStateCodec(ot.names, sizes)
             self._pubs.append((tuple(p for p, _o, _s in ot.ports), node.create_publisher(JointState, topic, qos),
-                               codec, ot.field, bus.handlers(topic) if bus is not None else []))
+                               codec, ot.field, bus.handlers(_resolved(node, topic)) if bus is not None else []))
         self._out_specs = list(self.unit.outputs)
         # progress heartbeat for sim_clock: every progress_period_ticks ticks and at the end
         self.progress_period = int(progress_period_ticks)

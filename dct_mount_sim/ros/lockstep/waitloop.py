@@ -145,3 +145,50 @@ class LockstepLoop:
                     for _ in range(3):  # parameter services, TimeSource /clock, graph events
                         self.executor.spin_once(timeout_sec=0.0)
                     deadline = self._poll_all()
+
+
+class TakeLoop:
+    """One persistent rcl wait set over ``(subscription, handler)`` pairs, for a loop of one's own
+    (the client library's controller): :meth:`wait` blocks until a message is ready (or
+    ``timeout_s``), then takes every ready message and calls its handler with it (CDR bytes for a
+    raw subscription, else the message). A context manager: the handles are held while open."""
+
+    def __init__(self, context, pairs):
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        self._stack = ExitStack()
+        self._handles = []
+        self._by_ptr = {}
+        for sub, handler in pairs:
+            self._stack.enter_context(sub.handle)
+            self._handles.append(sub.handle)
+            self._by_ptr[sub.handle.pointer] = (sub.handle, sub.msg_type, sub.raw, handler)
+        self._stack.enter_context(context.handle)
+        self._ws = _rclpy.WaitSet(len(self._handles), 0, 0, 0, 0, 0, context.handle)
+
+    def wait(self, timeout_s: float) -> int:
+        """Wait at most ``timeout_s``; returns the number of messages taken."""
+        ws = self._ws
+        ws.clear_entities()
+        for h in self._handles:
+            ws.add_subscription(h)
+        ws.wait(int(max(0.0, timeout_s) * 1e9))
+        n = 0
+        for ptr in ws.get_ready_entities("subscription"):
+            h, msg_type, raw, handler = self._by_ptr[ptr]
+            while True:
+                taken = h.take_message(msg_type, raw)
+                if taken is None:
+                    break
+                handler(taken[0])
+                n += 1
+        return n
+
+    def close(self) -> None:
+        self._stack.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -251,7 +251,8 @@ class ParticipantNode(Node):
 
     def finish_human(self, timeout_s: float = 4.0) -> None:
         """At a clean end: publish any held burst, then wait (at most ``timeout_s`` in all) until
-        every reliable subscriber (the recorder) has acknowledged every human-facing message.
+        every reliable subscriber (the recorder) has acknowledged every human-facing and every
+        port message.
 
         The end of the run is decided on the lockstep topics only. A delivery that failed (seen
         once in CI: a recorded topic stopped at tick 1271 of 1500, the later samples held back
@@ -265,7 +266,9 @@ class ParticipantNode(Node):
         self._publish_held()
         deadline = time.monotonic() + timeout_s
         unacked = []
-        for pub in self._human_pubs:
+        # the lockstep outputs as well: the last stamp of a recorded command topic has no
+        # consumer but the recorder, and the end of the run does not wait for it
+        for pub in self._human_pubs + [pb for _n, pb, _c, _f, _l in self.participant._pubs]:
             left = deadline - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
                 unacked.append(pub.topic_name)
