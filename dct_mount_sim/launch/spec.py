@@ -58,11 +58,13 @@ LAYOUTS = {
     "single": (("engine", "driveline", "mount_vehicle", "shift_controller", "driver", "sim_clock"),),
     "plant-control": (("engine", "driveline", "mount_vehicle"), ("shift_controller", "driver", "sim_clock")),
     "units-clock": (("engine", "driveline", "mount_vehicle", "shift_controller", "driver"), ("sim_clock",)),
+    "plant-clock": (("engine", "driveline", "mount_vehicle", "sim_clock"), ("shift_controller",), ("driver",)),
+    "plant-clock-control": (("engine", "driveline", "mount_vehicle", "sim_clock"), ("shift_controller", "driver")),
 }
 """Named layouts: which nodes share a process (``None``: one process per node). The nodes stay
 separate nodes (own names, parameters, topics) on one wait loop per process; the recorder always
 runs in a process of its own (the bag must survive a crash of the simulation processes)."""
-DEFAULT_LAYOUT = "per-node"
+DEFAULT_LAYOUT = "plant-clock-control"
 
 RESOLVED_CONFIG = "config.resolved.yaml"
 """Name of the resolved configuration in the run folder (node parameter ``config_file``)."""

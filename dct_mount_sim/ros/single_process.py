@@ -4,8 +4,9 @@
 participant nodes named by the parameter ``units`` of node ``single_process`` (default: all
 five) plus ``sim_clock`` (unless ``with_clock`` is false), each reading its own parameters
 from the same ``--ros-args`` (so one params file with per-node sections serves both the
-one-process and the one-process-per-node launch). Messages still go through the middleware
-(rclpy has no intra-process path), but there is no process hop.
+one-process and the one-process-per-node launch). The participants hand each other their port
+messages through the process's :class:`~.lockstep.LocalBus` (the intra-process path); every
+message is still published for subscribers outside the process.
 """
 
 from __future__ import annotations

@@ -34,7 +34,7 @@ def test_stopped_and_resumed_sim_clock_resumes_the_run(domain_id):
     # 6 s at rtf 1: the pause lands while the participants still have ticks to run (they run up
     # to lead_ticks ahead of /clock; a participant that is done has no /clock to miss)
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=6"], record=False,
-              domain_id=domain_id, rtf=1.0, timeout_s=4.0, keep_run_dir=True)
+              domain_id=domain_id, rtf=1.0, timeout_s=4.0, keep_run_dir=True, layout="per-node")
     try:
         assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"
         _stop_clock_for(h, 5.0)
@@ -53,7 +53,7 @@ def test_stopped_and_resumed_sim_clock_resumes_the_run(domain_id):
 def test_sim_clock_stopped_too_long_is_named(domain_id):
     """Stopped past the participants' backstop (2 x the 4 s lockstep timeout): sim_clock is named."""
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=30"], record=False,
-              domain_id=domain_id, rtf=1.0, timeout_s=4.0)
+              domain_id=domain_id, rtf=1.0, timeout_s=4.0, layout="per-node")
     try:
         assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"
         _stop_clock_for(h, 14.0)

@@ -52,7 +52,7 @@ def test_killed_node_stops_the_run_naming_it(domain_id, tmp_path):
     from dct_mount_sim.recording.bag_reader import bag_info
 
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=True,
-              record_dir=str(tmp_path / "bag"), domain_id=domain_id, rtf=1.0, timeout_s=30.0)
+              record_dir=str(tmp_path / "bag"), domain_id=domain_id, rtf=1.0, timeout_s=30.0, layout="per-node")
     try:
         assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"
         assert h.poll() is None  # running
@@ -63,6 +63,32 @@ def test_killed_node_stops_the_run_naming_it(domain_id, tmp_path):
         h.stop()
     assert rc != 0
     assert "driveline" in h.error and "SIGKILL" in h.error
+    assert all(c.proc.poll() is not None for c in h.children)
+    info = bag_info(tmp_path / "bag")
+    assert not info["truncated"] and info["topics"]["/vehicle/jerk"]["count"] > 0
+
+
+def test_killed_process_of_the_default_layout_is_named_with_its_nodes(domain_id, tmp_path):
+    """kill -9 of the default layout's process that holds the plant: the error names the process and
+    every node it held, the rest stops, the recorder (a process of its own) closes a valid bag."""
+    from dct_mount_sim.launch.spec import DEFAULT_LAYOUT
+    from dct_mount_sim.recording.bag_reader import bag_info
+
+    h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=True,
+              record_dir=str(tmp_path / "bag"), domain_id=domain_id, rtf=1.0, timeout_s=30.0)
+    try:
+        assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"
+        assert h.poll() is None  # running
+        victim = next(c for c in h.children if "driveline" in (c.nodes or (c.name,)))
+        victim.proc.kill()
+        rc = wait_or_stop(h, 30)
+    finally:
+        h.stop()
+    assert rc != 0
+    held = victim.nodes or (victim.name,)
+    assert "SIGKILL" in h.error and all(n in h.error for n in held), (DEFAULT_LAYOUT, h.error)
+    if len(held) > 1:
+        assert h.error.startswith(f"process '{victim.name}' (nodes {', '.join(held)})"), h.error
     assert all(c.proc.poll() is not None for c in h.children)
     info = bag_info(tmp_path / "bag")
     assert not info["truncated"] and info["topics"]["/vehicle/jerk"]["count"] > 0
@@ -151,7 +177,7 @@ def test_launch_cli_bad_scenario_exit_2():
 def test_hung_node_times_out_naming_it(domain_id):
     """A node that stops answering (SIGSTOP): the lockstep times out and the error names it."""
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=600"], record=False,
-              domain_id=domain_id, rtf=1.0, timeout_s=5.0)
+              domain_id=domain_id, rtf=1.0, timeout_s=5.0, layout="per-node")
     victim = next(c for c in h.children if c.name == "mount_vehicle")
     try:
         assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"

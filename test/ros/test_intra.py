@@ -71,6 +71,8 @@ def _run(groups, topic_names=None):
     for _ in range(20 * n):
         if all(p.next_tick >= n for p in parts.values()):
             break
+        for bus in buses:  # what LockstepLoop does before each pass
+            bus.pending = bus.warmed_up = False
         for p in parts.values():
             p.poll(0.0)
             assert p.error is None, p.error

@@ -33,9 +33,9 @@ def _runner_reference(scenario: str, overrides) -> dict:
     return {u: {p: np.vstack(v) for p, v in ports.items()} for u, ports in rows.items()}
 
 
-@pytest.mark.parametrize("single_process", [False, True], ids=["multi_process", "single_process"])
-def test_real_node_set_matches_runner(domain_id, single_process):
-    h = start("shift", overrides=OVERRIDES, record=False, domain_id=domain_id, single_process=single_process,
+@pytest.mark.parametrize("layout", [None, "per-node", "single"], ids=["default_layout", "per_node", "single_process"])
+def test_real_node_set_matches_runner(domain_id, layout):
+    h = start("shift", overrides=OVERRIDES, record=False, domain_id=domain_id, layout=layout,
               keep_run_dir=True, timeout_s=60.0)
     assert wait_or_stop(h, 240) == 0, h.error
     assert_bit_identical(h.results_dir, _runner_reference("shift", OVERRIDES), rows=slice(1, None))

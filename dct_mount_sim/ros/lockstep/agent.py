@@ -14,6 +14,10 @@ class Agent:
     ``exit_code``; the first :meth:`_fail` sets the last two, the loop then stops.
     """
 
+    ERROR_RANK = 1
+    """Of several agents of one process that failed, the loop reports the one of the lowest rank
+    (the clock's 0: it names every participant it waits for)."""
+
     def __init__(self, node, config, units: dict, n_ticks: int, timeout_s: float, startup_timeout_s: float,
                  lead_ticks: int):
         check_topology(units)

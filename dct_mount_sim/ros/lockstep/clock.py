@@ -65,6 +65,7 @@ class SimClock(Agent, ClockReport):
         Error when not every participant (and subscriber) is there this long after creation.
     """
 
+    ERROR_RANK = 0
     HEARTBEAT_S = 0.1
     SUSPEND_GAP_S = 2.0
     """A gap between two polls longer than this (wall s) = sim_clock itself was not running."""

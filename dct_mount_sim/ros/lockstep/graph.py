@@ -30,10 +30,17 @@ DISCOVERY_SETTLE_S = 0.5
 was created (``node._created_monotonic``), so that discovery of an earlier node set has happened."""
 
 
+_FIRST_CREATED: dict[int, float] = {}
+"""id(context) -> creation time of the first node of that context that settled (the nodes of one
+process share one DDS participant: its discovery started with the first of them)."""
+
+
 def settle_discovery(node) -> None:
-    """Sleep until the node is :data:`DISCOVERY_SETTLE_S` old (no-op without ``_created_monotonic``)."""
+    """Sleep until the node's process has had a node for :data:`DISCOVERY_SETTLE_S` (no-op without
+    ``_created_monotonic``): the nodes of a process group wait 0.5 s in all, not 0.5 s each."""
     created = getattr(node, "_created_monotonic", None)
     if created is not None:
+        created = _FIRST_CREATED.setdefault(id(getattr(node, "context", None)), created)
         left = created + DISCOVERY_SETTLE_S - time.monotonic()
         if left > 0:
             time.sleep(left)

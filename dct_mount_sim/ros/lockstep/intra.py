@@ -37,6 +37,9 @@ class LocalBus:
         self._published: set[str] = set()
         self.pending = False
         """Set by every local delivery; the loop polls its agents again while it is set."""
+        self.warmed_up = False
+        """Set by a participant's warm-up, reset by the loop before each pass: one warm-up per pass,
+        so that the other agents of the process (the clock's start-up timeout) run in between."""
         self.closed = False
 
     def is_local(self, producer_unit: str) -> bool:

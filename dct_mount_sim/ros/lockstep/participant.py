@@ -312,6 +312,10 @@ class Participant(Agent):
                 return None
         if not self._started:
             if self.warm_up_s is None:
+                if self.bus is not None:
+                    if self.bus.warmed_up:  # one warm-up per pass of the loop: the others get their turn
+                        return now
+                    self.bus.warmed_up = True
                 self.prepare()
                 if self.error is not None:
                     return None

@@ -65,23 +65,24 @@ class LockstepLoop:
         bus = self.bus
         while True:
             if bus is not None:
-                bus.pending = False
-            now = time.monotonic()
+                bus.pending = bus.warmed_up = False
             deadline = None
-            for a in self.agents:
-                d = a.poll(now)
+            for a in self.agents:  # each its own now: an agent before it may have taken long (a warm-up)
+                d = a.poll(time.monotonic())
                 if d is not None and (deadline is None or d < deadline):
                     deadline = d
-            if bus is None or not bus.pending or self.stop.signum is not None:
+            if (bus is None or not bus.pending or self.stop.signum is not None
+                    or any(a.error is not None for a in self.agents)):
                 return deadline
 
     def _status(self):
         """None while running, else (exit code, error message or None)."""
         if self.stop.signum is not None:
             return 128 + self.stop.signum, None
-        for a in self.agents:
-            if a.error is not None:
-                return a.exit_code, a.error
+        failed = [a for a in self.agents if a.error is not None]
+        if failed:  # the clock's diagnosis first: it sees every participant
+            a = min(failed, key=lambda a: getattr(a, "ERROR_RANK", 1))
+            return a.exit_code, a.error
         if all(a.finished for a in self.agents):
             return EXIT_OK, None
         return None
