@@ -98,14 +98,17 @@ def test_recording_keeps_pace_and_is_complete(domain_id, tmp_path):
 @pytest.mark.parametrize("sched", ["batch", "other"])
 def test_children_run_under_the_chosen_scheduling_policy(domain_id, sched):
     """``sched='batch'`` (the default) puts every child under SCHED_BATCH, ``'other'`` leaves the
-    normal policy; the results are the same bits either way."""
+    normal policy; paced to wall time (rtf > 0), the process holding sim_clock keeps the normal
+    policy either way. The results are the same bits."""
     import os
     import time
 
     ov = ["scenario.duration_s=1.0"]
     h = start("dummy", backend=TESTING, overrides=ov, record=False, domain_id=domain_id, rtf=2.0,
               keep_run_dir=True, timeout_s=30.0, sched=sched)
-    want = os.SCHED_BATCH if sched == "batch" else os.SCHED_OTHER
+    want = {c.name: os.SCHED_OTHER if sched == "other" or "sim_clock" in (c.nodes or (c.name,)) else os.SCHED_BATCH
+            for c in h.children}
+    assert os.SCHED_BATCH in want.values() or sched == "other"
     seen = {}
     deadline = time.monotonic() + 20.0
     while len(seen) < len(h.children) and time.monotonic() < deadline:
@@ -116,7 +119,7 @@ def test_children_run_under_the_chosen_scheduling_policy(domain_id, sched):
                 pass
         time.sleep(0.05)
     assert wait_or_stop(h, 120) == 0, h.error
-    assert seen and all(p == want for p in seen.values()), seen
+    assert seen and all(p == want[name] for name, p in seen.items()), (seen, want)
     assert_bit_identical(h.results_dir, dummy_reference(ov))
 
 
