@@ -66,6 +66,9 @@ DEFAULT_LAYOUT = "per-node"
 
 RESOLVED_CONFIG = "config.resolved.yaml"
 """Name of the resolved configuration in the run folder (node parameter ``config_file``)."""
+DOMAIN_GATE = "domain_clear"
+"""File in the run folder that sim_clock creates once no other node set runs on the domain (node
+parameter ``domain_gate``): the participants create their publishers only after it exists."""
 
 # where a value goes: the launcher alone, the resolved configuration, or node parameters
 LAUNCHER = "launcher"
@@ -461,7 +464,8 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
     """``(common, per_node)`` ROS parameters of a validated ``spec`` for the run folder ``run_dir``:
     the table's node entries plus what the launcher derives (results folder, the resolved
     configuration, recorder and comfort wiring)."""
-    common = {"config_file": str(run_dir / RESOLVED_CONFIG), "use_sim_time": True}
+    common = {"config_file": str(run_dir / RESOLVED_CONFIG), "use_sim_time": True,
+              "domain_gate": str(run_dir / DOMAIN_GATE)}
     participants = [u for u in B.UNIT_NAMES if u not in spec.without]
     per_node = {u: {"results_dir": str(run_dir / "results"),
                     "human_topics": "always" if spec.record else "auto", "wait_for_recorder": bool(spec.record)}

@@ -7,6 +7,7 @@ import os
 import sys
 import time
 
+from ...atomic import write_text_atomic
 from ...constants import NS
 from ...cosim import topology
 from .. import cdr
@@ -74,7 +75,7 @@ class SimClock(Agent, ClockReport):
                  timeout_s: float = 10.0, status_period_s: float = 0.5,
                  wait_for_subscribers=(), linger_s: float = 0.5, topic_names: dict | None = None,
                  summary_file: str = "", external=(), start_delay_s: float = 0.0, followers=(),
-                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S):
+                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S, domain_gate: str = ""):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
@@ -118,6 +119,11 @@ class SimClock(Agent, ClockReport):
         self._refuse_if_other_node_set(own=0)
         self._clock_pub = node.create_publisher(clock_type(), T.CLOCK_TOPIC, T.clock_pub_qos())
         self._status_pub = node.create_publisher(DiagnosticArray, T.STATUS_TOPIC, T.status_qos())
+        self.domain_gate = domain_gate
+        """File created here once no other node set was found on the domain; the participants of
+        this node set create their publishers only after it exists (``Participant(domain_gate=)``)."""
+        if domain_gate:
+            write_text_atomic(domain_gate, f"{os.getpid()}\n")
         self.t_created = time.monotonic()
         self.t0: float | None = None
         self.t_end: float | None = None

@@ -14,7 +14,7 @@ from ...results import ResultStream
 from .. import cdr
 from .. import topics as T
 from .agent import Agent
-from .errors import EXIT_UNIT
+from .errors import EXIT_UNIT, DomainConflict
 from .graph import EXCLUSIVE_CHECK_S, UNKNOWN_NODE, check_unowned, publisher_nodes
 from .messages import clock_type
 from .startup import DEFAULT_STARTUP_TIMEOUT_S, tick0_inputs
@@ -50,12 +50,17 @@ class Participant(Agent):
     startup_timeout_s : float
         Wall seconds allowed from creation to the first grant (warm-up, waiting for the other
         participants and the recorder); ``timeout_s`` applies from the first grant on.
+    domain_gate : str
+        A file that the node set's sim_clock creates once it found no other node set on the ROS
+        domain (:attr:`.clock.SimClock.domain_gate`). With it, the output publishers are created
+        only after the file exists (the warm-up runs meanwhile), so a node set that is refused
+        never publishes on the topics of the one already running. ``""``: created at once.
     """
 
     def __init__(self, node, unit_name: str, config, units: dict, n_ticks: int, timeout_s: float = 10.0,
                  lead_ticks: int = T.DEFAULT_LEAD_TICKS, results_dir: str = "", topic_names: dict | None = None,
                  on_outputs=None, progress_period_ticks: int = 10,
-                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S):
+                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S, domain_gate: str = ""):
         from sensor_msgs.msg import JointState
 
         super().__init__(node, config, units, n_ticks, timeout_s, startup_timeout_s, lead_ticks)
@@ -94,22 +99,19 @@ class Participant(Agent):
         self._grant_sub = node.create_subscription(
             clock_type(), T.CLOCK_TOPIC, self._on_clock, T.clock_grant_qos(), raw=True)
         self.subscriptions.append((self._grant_sub, self._on_clock))
-        # outputs: the unit's bundle and/or command topics (refused when someone else has them)
-        check_unowned(node, unit_name, [topic_names.get(ot.key, ot.topic)
-                                        for ot in T.output_topics(unit_name, self.unit.outputs)])
+        # outputs: the unit's bundle and/or command topics (refused when someone else has them),
+        # created once the node set's sim_clock has found the domain free (``domain_gate``)
+        self._qos = qos
+        self._out_topics = [(ot, topic_names.get(ot.key, ot.topic))
+                            for ot in T.output_topics(unit_name, self.unit.outputs)]
+        self.domain_gate = domain_gate
         self._next_exclusive_check = 0.0
         self._unknown_since: float | None = None
         self._pubs = []
-        for ot in T.output_topics(unit_name, self.unit.outputs):
-            topic = topic_names.get(ot.key, ot.topic)
-            sizes = (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size)
-            codec = cdr.JointStateCodec(ot.names, sizes)
-            self._pubs.append((tuple(p for p, _o, _s in ot.ports), node.create_publisher(JointState, topic, qos),
-                               codec, ot.field))
+        self._progress_pub = None
         self._out_specs = list(self.unit.outputs)
         # progress heartbeat for sim_clock: every progress_period_ticks ticks and at the end
         self.progress_period = int(progress_period_ticks)
-        self._progress_pub = node.create_publisher(JointState, T.PROGRESS_TOPIC, T.progress_qos())
         self._progress_codec = cdr.JointStateCodec((unit_name,), (0, 0, 0))
         # state
         self.state = self.unit.initial_state()
@@ -133,6 +135,21 @@ class Participant(Agent):
         """Lockstep messages older than expected (stale stamps), ignored."""
         self.wrong_frame = 0
         """Lockstep messages with a non-empty header.frame_id (values used)."""
+        if not domain_gate:
+            self.open_outputs()
+
+    def open_outputs(self) -> None:
+        """Create the output publishers (port bundles or command topics, progress heartbeat);
+        :class:`DomainConflict` when another node already publishes one of the output topics."""
+        from sensor_msgs.msg import JointState
+
+        check_unowned(self.node, self.name, [topic for _ot, topic in self._out_topics])
+        for ot, topic in self._out_topics:
+            sizes = (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size)
+            codec = cdr.JointStateCodec(ot.names, sizes)
+            self._pubs.append((tuple(p for p, _o, _s in ot.ports),
+                               self.node.create_publisher(JointState, topic, self._qos), codec, ot.field))
+        self._progress_pub = self.node.create_publisher(JointState, T.PROGRESS_TOPIC, T.progress_qos())
 
     # messages --------------------------------------------------------------------------------
     def _make_topic_handler(self, i: int):
@@ -293,6 +310,8 @@ class Participant(Agent):
                     return None
                 now = time.monotonic()
                 self._prepared_at = now
+            if self._progress_pub is None and not self._await_domain(now):
+                return None if self.error is not None else now + 0.02
             # the gate (the recorder's subscriptions) gets timeout_s from the end of the warm-up
             if (self.start_gate is not None and not self.start_gate()
                     and now - self._prepared_at < self.timeout_s):
@@ -344,6 +363,22 @@ class Participant(Agent):
         if gap_deadline is None or self.finished or self.error is not None:
             return deadline
         return gap_deadline + 1e-3 if deadline is None else min(deadline, gap_deadline + 1e-3)
+
+    def _await_domain(self, now: float) -> bool:
+        """True once the output publishers exist: after sim_clock's ``domain_gate`` file appeared
+        (fails on a domain conflict, or when the file does not appear within the start-up limit)."""
+        if not os.path.exists(self.domain_gate):
+            if now - self._created > self.startup_timeout_s + self.timeout_s:
+                self._fail(f"{self.name}: sim_clock did not confirm within "
+                           f"{self.startup_timeout_s + self.timeout_s:g} s that no other node set runs on "
+                           f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')} ({self.domain_gate} missing)")
+            return False
+        try:
+            self.open_outputs()
+        except DomainConflict as exc:
+            self._fail(str(exc))
+            return False
+        return True
 
     def _poll_deadline(self, now: float) -> float | None:
         """The rest of :meth:`poll`: end of run, stall report, timeouts; the next wall deadline."""

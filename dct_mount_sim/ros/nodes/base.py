@@ -42,6 +42,8 @@ COMMON_PARAMS: dict[str, tuple[object, str]] = {
     "lead_ticks": (T.DEFAULT_LEAD_TICKS, "how many ticks a participant may run ahead of /clock (1 = clock-gated)"),
     "clock_period_ticks": (T.DEFAULT_CLOCK_PERIOD_TICKS, "sim_clock publishes /clock every this many ticks"),
     "loop": ("waitset", "wait loop: waitset | executor | events"),
+    "domain_gate": ("", "file that sim_clock creates once it found no other node set on the ROS domain; "
+                        "participants create their publishers only after it exists ('' = at once)"),
 }
 
 PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
@@ -180,7 +182,7 @@ class ParticipantNode(Node):
             lead_ticks=self.params["lead_ticks"], results_dir=self.params["results_dir"],
             topic_names=self.topic_names,
             on_outputs=on_outputs, progress_period_ticks=self.params["clock_period_ticks"],
-            startup_timeout_s=self.params["startup_timeout_s"])
+            startup_timeout_s=self.params["startup_timeout_s"], domain_gate=self.params["domain_gate"])
         self.h_ns = self.participant.h_ns
         if self.params["wait_for_recorder"]:
             self.participant.start_gate = self._recorder_gate()
@@ -274,18 +276,24 @@ class ParticipantNode(Node):
 
     def _recorder_gate(self):
         """Callable: every human-facing publisher has a subscriber, every command topic its
-        consumer units plus one (the recorder)."""
-        needs = [(p, 1) for p in self._human_pubs]
-        ports = T.port_table(self.units)
-        for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
-            if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
-                continue
-            carried = {p for p, _o, _s in ot.ports}
-            consumers = {u for u, un in self.units.items() for s in un.inputs
-                         if s.name in carried and ports[s.name] == ot}
-            pub = next(pb for names, pb, _c, _f in self.participant._pubs if names[0] == ot.ports[0][0])
-            needs.append((pub, len(consumers) + 1))
-        return lambda: all(p.get_subscription_count() >= n for p, n in needs)
+        consumer units plus one (the recorder). Called once the output publishers exist."""
+        needs = []
+
+        def ready() -> bool:
+            if not needs:
+                needs.extend((p, 1) for p in self._human_pubs)
+                ports = T.port_table(self.units)
+                for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
+                    if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
+                        continue
+                    carried = {p for p, _o, _s in ot.ports}
+                    consumers = {u for u, un in self.units.items() for s in un.inputs
+                                 if s.name in carried and ports[s.name] == ot}
+                    pub = next(pb for names, pb, _c, _f in self.participant._pubs if names[0] == ot.ports[0][0])
+                    needs.append((pub, len(consumers) + 1))
+            return all(p.get_subscription_count() >= n for p, n in needs)
+
+        return ready
 
     def human_publisher(self, key: str):
         """Publisher of human-facing topic ``key`` (name from parameter ``topics.<key>``).

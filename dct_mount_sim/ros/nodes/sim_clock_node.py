@@ -41,7 +41,8 @@ class SimClockNode(Node):
             clock_period_ticks=p["clock_period_ticks"], timeout_s=p["timeout_s"],
             status_period_s=p["status_period_s"], wait_for_subscribers=p["wait_for_subscribers"],
             linger_s=p["linger_s"], summary_file=p["summary_file"], external=p["external"],
-            start_delay_s=p["start_delay_s"], followers=p["followers"], startup_timeout_s=p["startup_timeout_s"])
+            start_delay_s=p["start_delay_s"], followers=p["followers"], startup_timeout_s=p["startup_timeout_s"],
+            domain_gate=p["domain_gate"])
 
 
 def main(args=None) -> int:
