@@ -4,7 +4,7 @@ reference results bit for bit and a complete bag; the recorder keeps its own pro
 from __future__ import annotations
 
 import pytest
-from ros_helpers import TESTING, assert_bit_identical, dummy_reference, wait_or_stop
+from ros_helpers import TESTING, assert_bit_identical, dummy_reference, wait_for_clock, wait_or_stop
 
 from dct_mount_sim.launch import LaunchError, start
 from dct_mount_sim.launch.launcher import parse_layout
@@ -53,3 +53,42 @@ def test_layout_spec_groups_and_leaves_the_rest_alone():
 def test_bad_layout_is_a_one_line_launch_error(spec, message):
     with pytest.raises(LaunchError, match=message):
         start("dummy", backend=TESTING, record=False, layout=spec)
+
+
+def test_default_layout_takes_the_plants_own_bundles_in_process(domain_id):
+    """In the default layout the plant's bundles reach the plant through the intra-process path:
+    the graph shows only the subscribers in other processes (per-node: every consumer)."""
+    import time
+
+    import rclpy
+
+    from dct_mount_sim.launch.spec import DEFAULT_LAYOUT
+
+    assert DEFAULT_LAYOUT == "plant-clock-control"
+    counts = {}
+    for layout in (None, "per-node"):
+        h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=4"], record=False,
+                  domain_id=domain_id, layout=layout, rtf=1.0, timeout_s=30.0)
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node("layout_probe", context=ctx)
+        try:
+            assert wait_for_clock(domain_id, 0.3, handle=h), h.error
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline:  # until discovery has settled on the driveline bundle
+                seen = {t: node.count_subscribers(t) for t in
+                        ("/cosim/engine/outputs", "/cosim/driveline/outputs", "/cosim/mount_vehicle/outputs")}
+                if seen["/cosim/driveline/outputs"] >= 1 and seen == counts.get(layout, {}):
+                    break
+                counts[layout] = seen
+                time.sleep(0.5)
+        finally:
+            node.destroy_node()
+            rclpy.shutdown(context=ctx)
+            h.stop()
+    # engine's bundle: driveline and mount_vehicle (both in the plant); driveline's: engine and
+    # mount_vehicle (plant) and shift_controller; mount_vehicle's: driveline (plant), shift_controller
+    assert counts[None] == {"/cosim/engine/outputs": 0, "/cosim/driveline/outputs": 1,
+                            "/cosim/mount_vehicle/outputs": 1}, counts
+    assert counts["per-node"] == {"/cosim/engine/outputs": 2, "/cosim/driveline/outputs": 3,
+                                  "/cosim/mount_vehicle/outputs": 2}, counts
