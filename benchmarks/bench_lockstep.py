@@ -5,7 +5,7 @@ communication step (1 ms by default) in several layouts and reports ticks per wa
 the lockstep phase (from sim_clock's summary: first grant to last tick), i.e. without process
 start-up:
 
-* ``real``: the real units (physics), one process per node, with and without recording;
+* ``real``: the real units (physics) in the default layout, with and without recording;
 * ``floor``: the physics-free testing units (same nodes, ports, sizes, topics), the
   middleware floor of the same topology;
 * the defaults' contributions (human bursts, ``SCHED_BATCH``, lead and /clock period) one at a
@@ -216,26 +216,26 @@ def main(argv=None) -> int:
           f"best/median of {args.repeat}; {os.cpu_count()} CPUs; load {os.getloadavg()[0]:.2f}", flush=True)
     t0 = time.monotonic()
     r = lambda label, **kw: run_case(label, args.repeat, args.duration, args.domain_id, **kw)  # noqa: E731
-    real_rec = r("real, multi-process, recording", record=True)
-    floor_rec = r("floor (no physics), multi-process, recording", backend=TESTING, record=True)
-    real = r("real, multi-process, no recording")
-    floor = r("floor (no physics), multi-process, no recording", backend=TESTING)
+    real_rec = r("real, default layout, recording", record=True)
+    floor_rec = r("floor (no physics), default layout, recording", backend=TESTING, record=True)
+    real = r("real, default layout, no recording")
+    floor = r("floor (no physics), default layout, no recording", backend=TESTING)
     real_sp = r("real, single-process, no recording", single_process=True)
     if not args.quick:
         r("real, single-process, recording", single_process=True, record=True)
-        r("real, multi-process, recording, human topics every 10 ticks", record=True, human_period_ticks=10)
-        r("real, multi-process, recording, no human bursts (human_burst_ticks 1)", record=True, human_burst_ticks=1)
-        r("real, multi-process, recording, normal scheduling (sched other)", record=True, sched="other")
-        r("real, multi-process, recording, untuned (other, lead 50, /clock 10, no bursts)", record=True,
+        r("real, default layout, recording, human topics every 10 ticks", record=True, human_period_ticks=10)
+        r("real, default layout, recording, no human bursts (human_burst_ticks 1)", record=True, human_burst_ticks=1)
+        r("real, default layout, recording, normal scheduling (sched other)", record=True, sched="other")
+        r("real, default layout, recording, untuned (other, lead 50, /clock 10, no bursts)", record=True,
           sched="other", lead_ticks=50, clock_period_ticks=10, human_burst_ticks=1)
         r("floor, single-process, no recording", backend=TESTING, single_process=True)
-        r("floor, multi-process, clock-gated (lead 1, /clock every tick)", backend=TESTING, lead_ticks=1,
+        r("floor, default layout, clock-gated (lead 1, /clock every tick)", backend=TESTING, lead_ticks=1,
           clock_period_ticks=1)
-        r("floor, multi-process, data-driven, /clock every tick (lead 50)", backend=TESTING, clock_period_ticks=1)
-        r("real, multi-process, clock-gated (lead 1, /clock every tick)", lead_ticks=1, clock_period_ticks=1)
+        r("floor, default layout, data-driven, /clock every tick (lead 50)", backend=TESTING, clock_period_ticks=1)
+        r("real, default layout, clock-gated (lead 1, /clock every tick)", lead_ticks=1, clock_period_ticks=1)
     if args.loops:
-        r("floor, multi-process, loop=executor (SingleThreadedExecutor)", backend=TESTING, loop="executor")
-        r("floor, multi-process, loop=events (EventsExecutor)", backend=TESTING, loop="events")
+        r("floor, default layout, loop=executor (SingleThreadedExecutor)", backend=TESTING, loop="executor")
+        r("floor, default layout, loop=events (EventsExecutor)", backend=TESTING, loop="events")
         r("floor, single-process, loop=events (EventsExecutor)", backend=TESTING, single_process=True, loop="events")
     print()
     for a, b in ((real_rec, floor_rec), (real, floor)):
@@ -243,9 +243,9 @@ def main(argv=None) -> int:
             print(f"ratio {a['label']!r} / {b['label']!r}: {a['best'] / b['best']:.2f} (best), "
                   f"{a['median'] / max(b['median'], 1e-9):.2f} (median)")
     if real["best"] > 0:
-        print(f"single-process / multi-process (real, no recording): {real_sp['best'] / real['best']:.2f}")
-    target = 1000.0
-    print(f"target: real multi-process with recording >= {target:.0f} ticks/s (1.0x real time at 1 ms): "
+        print(f"single-process / default layout (real, no recording): {real_sp['best'] / real['best']:.2f}")
+    target = 2000.0
+    print(f"target: real, default layout, recording >= {target:.0f} ticks/s (2.0x real time at 1 ms): "
           f"{'met' if real_rec['best'] >= target else 'NOT met'} ({real_rec['best']:.0f} ticks/s best)")
     print(f"total benchmark wall time {time.monotonic() - t0:.0f} s")
     return 0

@@ -9,7 +9,7 @@ best / median are printed, since the machine is shared and noisy.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_startup.py [--repeat 5] [--layouts per-node,single] [--record]
+    .venv/bin/python benchmarks/bench_startup.py [--repeat 5] [--layouts plant-clock-control,per-node,single] [--record]
 """
 
 from __future__ import annotations
@@ -30,10 +30,7 @@ def one(layout: str, record: bool, domain: int, spawn: str) -> dict:
         out = os.path.join(tmp, "run.json")
         cmd = [exe, "launch", "start", "--set", "scenario.duration_s=0.05", "--json", out,
                "--domain-id", str(domain), "--spawn", spawn]
-        if layout == "single":
-            cmd.append("--single-process")
-        elif layout != "per-node":
-            cmd += ["--layout", layout]
+        cmd += ["--layout", layout]
         cmd += ["--record-dir", os.path.join(tmp, "bag")] if record else ["--no-record"]
         t0 = time.monotonic()
         p = subprocess.run(cmd, capture_output=True, text=True)
@@ -51,8 +48,8 @@ def one(layout: str, record: bool, domain: int, spawn: str) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--layouts", default="per-node,single",
-                    help="comma-separated: per-node, single, or a --layout value")
+    ap.add_argument("--layouts", default="plant-clock-control,per-node,single",
+                    help="comma-separated launch --layout values (names; a grouping with ',' cannot be given)")
     ap.add_argument("--record", action="store_true", help="also the recorded launch of each layout")
     ap.add_argument("--spawn", default="fork,exec", help="comma-separated launch --spawn values to compare")
     ap.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "42")))
