@@ -232,6 +232,8 @@ class Participant(Agent):
         self._last_clock_wall = time.monotonic()
         k = cdr.decode_stamp(data) // self.h_ns
         if k > self.clock_tick:
+            if self.clock_tick < 0:  # the first grant: timeout_s counts from here, not from the start-up
+                self._last_progress = self._last_clock_wall
             self.clock_tick = k
 
     CLOCK_SILENT_S = 2.0
