@@ -379,7 +379,8 @@ class BagReader:
                 if text:
                     try:
                         doc = safe_yaml.load_text(text)
-                        self.metadata = doc.get("rosbag2_bagfile_information")
+                        # rosbag2 wraps the mapping in rosbag2_bagfile_information, rosbags does not
+                        self.metadata = doc.get("rosbag2_bagfile_information", doc if "version" in doc else None)
                     except (yaml.YAMLError, AttributeError):
                         pass
                     break
@@ -424,8 +425,11 @@ class BagReader:
                     "qos_profiles": parse_qos_list(tm.get("offered_qos_profiles")),
                     "type_hash": tm.get("type_description_hash", ""),
                 }
-            elif not acc[name]["qos_profiles"]:
-                acc[name]["qos_profiles"] = parse_qos_list(t["topic_metadata"].get("offered_qos_profiles"))
+            else:  # a channel without them (rosbags writes no topic_type_hash into the channel)
+                if not acc[name]["qos_profiles"]:
+                    acc[name]["qos_profiles"] = parse_qos_list(t["topic_metadata"].get("offered_qos_profiles"))
+                if not acc[name]["type_hash"]:
+                    acc[name]["type_hash"] = t["topic_metadata"].get("type_description_hash", "") or ""
         return {name: TopicInfo(name=name, **v) for name, v in acc.items()}
 
     # ------------------------------------------------------------ summary

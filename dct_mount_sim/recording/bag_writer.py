@@ -1,14 +1,18 @@
-"""rosbag2-layout MCAP writer: ``DIR/<NAME>_0.mcap`` + ``DIR/metadata.yaml``.
+"""rosbag2 bag folder written by ``rosbags.rosbag2.Writer`` with its MCAP storage.
 
-What is written matches ``ros2 bag record -s mcap`` (Jazzy, rosbag2 metadata version 9):
+``rosbags`` writes ``DIR/<DIR name>.mcap`` and ``DIR/metadata.yaml`` (rosbag2 metadata
+version 9): the schemas (complete ``ros2msg`` definitions), the channels with their
+``offered_qos_profiles``, the type hashes, the chunks with their message indexes, the summary
+and the ``rosbag2`` metadata record. This module adds what the recorder promises on top of it:
 
-* MCAP header profile ``ros2``; one Schema per message type (name ``pkg/msg/Type``, encoding
-  ``ros2msg``, data = complete ``.msg`` definition, see :mod:`.msgdefs`); one Channel per topic
-  (message encoding ``cdr``, metadata ``offered_qos_profiles`` = YAML string of the QoS list and
-  ``topic_type_hash`` = ``RIHS01_...``); messages in chunks of at most 768 KiB, uncompressed,
-  with message indexes, chunk indexes, statistics and summary offsets; at close a Metadata
-  record ``rosbag2`` whose key ``serialized_metadata`` holds the metadata YAML.
-* ``metadata.yaml`` written at close, atomically (temporary file + rename).
+* :meth:`BagWriter.flush` ends the open chunk and hands it to the file, so that a writer killed
+  with SIGKILL leaves every flushed message in the file (``bag reindex`` recovers them);
+* the chunk indexes wait for the summary in a temporary file (:mod:`.index_spool`), so memory
+  stays flat however long the recording;
+* a refused write (disk full, file-size limit) becomes one :class:`~.errors.BagWriteError`
+  line, after which nothing more is written and :meth:`BagWriter.close` never raises;
+* QoS profiles are accepted as rclpy ``QoSProfile`` objects or rosbag2 mappings
+  (:mod:`.qos`), message types of any installed package (:mod:`.msgdefs`).
 
 Feeding the writer without ROS (e.g. from the in-process runner)::
 
@@ -16,7 +20,7 @@ Feeding the writer without ROS (e.g. from the in-process runner)::
     from geometry_msgs.msg import Vector3Stamped
     from dct_mount_sim.recording.bag_writer import BagWriter
 
-    with BagWriter("bags/run1") as bag:                   # -> bags/run1/run1_0.mcap
+    with BagWriter("bags/run1") as bag:                   # -> bags/run1/run1.mcap
         bag.add_topic("/vehicle/jerk", "geometry_msgs/msg/Vector3Stamped", {"depth": 10})
         msg = Vector3Stamped()
         bag.write("/vehicle/jerk", serialize_message(msg), log_time_ns=1_000_000)
@@ -26,27 +30,21 @@ Feeding the writer without ROS (e.g. from the in-process runner)::
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-from mcap.writer import CompressionType, IndexType, Writer
-
-from .. import __version__
-from ..atomic import write_text_atomic as _write_text_atomic
+from .. import safe_yaml
 from . import index_spool, msgdefs
 from .errors import BagError, BagExistsError, BagWriteError
-from .qos import dump_qos_list, qos_list
+from .qos import qos_list
 
-CHUNK_SIZE = 768 * 1024
-"""Chunk size in bytes (rosbag2's default for MCAP)."""
 ROSBAG2_VERSION = 9
 """Metadata version written (rosbag2 Jazzy)."""
-ROS_DISTRO = "jazzy"
 
 
 def default_bag_name(now: float | None = None) -> str:
@@ -60,25 +58,6 @@ def default_bag_name(now: float | None = None) -> str:
     return time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S", time.localtime(now))
 
 
-class _YamlDumper(yaml.SafeDumper):
-    """SafeDumper writing ``~`` for null like yaml-cpp does."""
-
-
-_YamlDumper.add_representer(
-    type(None), lambda dumper, _v: dumper.represent_scalar("tag:yaml.org,2002:null", "~")
-)
-
-
-def dump_yaml(doc: Any) -> str:
-    """YAML text in block style, key order kept, ``~`` for null."""
-    return yaml.dump(doc, Dumper=_YamlDumper, sort_keys=False, default_flow_style=False, allow_unicode=True)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """``metadata.yaml`` and other bag text: atomic, and forced to the disk (``fsync``)."""
-    _write_text_atomic(path, text, fsync=True)
-
-
 @dataclass
 class TopicRecord:
     """One topic of a bag being written.
@@ -89,36 +68,34 @@ class TopicRecord:
         Fully qualified topic name.
     type_name : str
         ``pkg/msg/Type``.
-    qos_profiles : list of dict
-        Offered QoS profiles (rosbag2 mappings).
     type_hash : str
-        ``RIHS01_...`` or ``""``.
-    channel_id : int
-        MCAP channel id.
+        ``RIHS01_...``.
+    connection : rosbags.interfaces.Connection
+        The ``rosbags`` connection messages are written to.
     message_count : int
         Messages written so far.
     """
 
     name: str
     type_name: str
-    qos_profiles: list[dict]
     type_hash: str
-    channel_id: int
+    connection: Any
     message_count: int = 0
-    first_ns: int | None = field(default=None, repr=False)
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb") as f:
+        os.fsync(f.fileno())
 
 
 class BagWriter:
-    """Write one rosbag2 bag folder with a single MCAP file.
+    """Write one rosbag2 bag folder (one MCAP file) through ``rosbags.rosbag2.Writer``.
 
     Parameters
     ----------
     dir : str or os.PathLike
-        Bag folder to create. Must not exist, or be empty.
-    name : str, optional
-        File stem: the MCAP file is ``DIR/<name>_0.mcap``. Default: the folder's name.
-    chunk_size : int
-        MCAP chunk size in bytes (default 768 KiB).
+        Bag folder to create. Must not exist, or be empty. The MCAP file is
+        ``DIR/<folder name>.mcap`` (``rosbags``' naming).
     close_at_exit : bool
         Register :meth:`close` with :mod:`atexit` so that a normal interpreter exit (including
         ``sys.exit`` from a signal handler) still finishes the file.
@@ -128,75 +105,64 @@ class BagWriter:
     BagExistsError
         If ``dir`` exists and is not empty (or is a file).
     BagError
-        If the folder or file cannot be created.
+        If the folder or file cannot be created, or the installed ``rosbags`` MCAP storage
+        lacks what :meth:`flush` and the index spool need (an unknown ``rosbags`` version).
 
     Notes
     -----
     All methods are thread safe (one lock). :meth:`close` is idempotent. Times are integer
-    nanoseconds (sim time when recording with ``use_sim_time``).
+    nanoseconds (sim time when recording with ``use_sim_time``). ``rosbags`` stores one time
+    per message: the MCAP ``publish_time`` equals the log time and ``sequence`` is 0.
     """
 
-    def __init__(self, dir, name: str | None = None, *, chunk_size: int = CHUNK_SIZE,
-                 close_at_exit: bool = True):
+    def __init__(self, dir, *, close_at_exit: bool = True):
+        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+
         self.path = Path(dir)
-        self.name = name if name is not None else self.path.resolve().name
-        if not self.name or "/" in self.name or self.name in (".", ".."):
-            raise BagError(f"bag {str(self.path)!r}: bad file name {self.name!r}")
         if self.path.exists():
             if not self.path.is_dir():
                 raise BagExistsError(f"bag {str(self.path)!r}: exists and is not a folder")
             if any(self.path.iterdir()):
                 raise BagExistsError(f"bag {str(self.path)!r}: folder exists and is not empty")
-        self.mcap_path = self.path / f"{self.name}_0.mcap"
+            self.path.rmdir()  # rosbags creates the folder itself
         self.metadata_path = self.path / "metadata.yaml"
         self._lock = threading.Lock()
         self._topics: dict[str, TopicRecord] = {}
-        self._schemas: dict[str, int] = {}
-        self._start_ns: int | None = None
-        self._end_ns: int | None = None
         self._count = 0
         self._closed = False
         self.write_error: str | None = None
         """One-line reason once a write to the file failed (disk full, file-size limit); later
         writes raise :class:`~.errors.BagWriteError` with it."""
         try:
-            self.path.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.mcap_path, "xb")  # noqa: SIM115 - closed in close()
+            self._bag = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.MCAP)
+            self._bag.open()
+        except WriterError as exc:
+            raise BagError(f"bag {str(self.path)!r}: {exc}") from None
         except OSError as exc:
             raise BagError(f"bag {str(self.path)!r}: cannot create ({exc.strerror or exc})") from None
-        self._writer = Writer(
-            self._file,
-            chunk_size=chunk_size,
-            compression=CompressionType.NONE,
-            index_types=IndexType.ALL,
-            repeat_channels=True,
-            repeat_schemas=True,
-            use_chunking=True,
-            use_statistics=True,
-            use_summary_offsets=True,
-            enable_crcs=True,
-        )
+        self._storage = self._bag.storage
+        self.mcap_path = Path(self._storage.path)
         try:
+            self._check_storage()
             # chunk indexes on disk until close: memory stays flat however long the recording
-            self._index_spool = index_spool.install(self._writer)
+            self._index_spool = index_spool.install(self._storage)
         except (RuntimeError, OSError) as exc:
             self._closed = True
-            self._file.close()
+            self._bag.abort()
             raise BagError(f"bag {str(self.path)!r}: {exc}") from None
-        import mcap
-
-        try:
-            self._writer.start(
-                profile="ros2",
-                library=f"dct_mount_sim {__version__}; mcap-python {getattr(mcap, '__version__', '?')}",
-            )
-        except OSError as exc:
-            self._closed = True
-            self._file.close()
-            raise BagError(f"bag {str(self.path)!r}: cannot write ({exc.strerror or exc})") from None
         self._close_at_exit = close_at_exit
         if close_at_exit:
             atexit.register(self.close)
+
+    def _check_storage(self) -> None:
+        """``flush`` ends the open chunk through the MCAP storage's ``close_chunk`` and its
+        pending ``chunk``: refuse a ``rosbags`` whose storage has neither, rather than lose the
+        crash bound silently."""
+        s = self._storage
+        if not (callable(getattr(s, "close_chunk", None)) and hasattr(getattr(s, "chunk", None), "msgs")
+                and hasattr(s, "bio")):
+            raise RuntimeError("rosbags MCAP storage without close_chunk/chunk/bio (unsupported rosbags "
+                               "version); the recorder could not end its chunks on time")
 
     # ------------------------------------------------------------------ API
     @property
@@ -216,7 +182,7 @@ class BagWriter:
         return self._count
 
     def add_topic(self, name: str, type_name: str, qos_profile_dict: Any = None, *,
-                  schema_text: str | None = None, type_hash: str | None = None) -> int:
+                  schema_text: str | None = None, type_hash: str | None = None) -> TopicRecord:
         """Declare a topic (MCAP schema + channel). Adding the same topic/type again is a no-op.
 
         Parameters
@@ -228,14 +194,14 @@ class BagWriter:
         qos_profile_dict : dict, rclpy QoSProfile, list of those, or None
             Offered QoS of the publisher(s) (see :func:`.qos.qos_list`); None = rclpy defaults.
         schema_text : str, optional
-            Complete ``ros2msg`` definition; default: built from the installed ``.msg`` files.
+            Complete ``ros2msg`` definition (kept verbatim, e.g. when rebuilding a bag); default:
+            ``rosbags``' type store.
         type_hash : str, optional
-            ``RIHS01_...``; default: from the installed type description.
+            ``RIHS01_...``; default (or ``""``): ``rosbags``' type store.
 
         Returns
         -------
-        int
-            MCAP channel id.
+        TopicRecord
 
         Raises
         ------
@@ -243,16 +209,15 @@ class BagWriter:
             Closed writer, bad topic name, topic already added with another type, or unknown
             message type.
         """
+        from rosbags.rosbag2 import WriterError
+        from rosbags.rosbag2.metadata import parse_qos
+
         if not isinstance(name, str) or not name.startswith("/") or len(name) < 2:
             raise BagError(f"bag {str(self.path)!r}: topic {name!r} is not a fully qualified name")
         try:
-            t = msgdefs.parse_type_name(type_name)
-        except msgdefs.MessageDefinitionError as exc:
-            raise BagError(f"bag {str(self.path)!r}: topic {name}: {exc}") from None
-        full_type = t.full
-        try:
-            profiles = qos_list(qos_profile_dict)
-        except ValueError as exc:
+            full_type = msgdefs.parse_type_name(type_name).full
+            profiles = parse_qos(qos_list(qos_profile_dict))
+        except (msgdefs.MessageDefinitionError, ValueError) as exc:
             raise BagError(f"bag {str(self.path)!r}: topic {name}: {exc}") from None
         with self._lock:
             self._check_open()
@@ -263,31 +228,24 @@ class BagWriter:
                         f"bag {str(self.path)!r}: topic {name} already added with type "
                         f"{existing.type_name}, not {full_type}"
                     )
-                return existing.channel_id
-            if type_hash is None:
-                type_hash = msgdefs.type_hash(full_type)
-            schema_id = self._schemas.get(full_type)
-            if schema_id is None:
+                return existing
+            try:
                 if schema_text is None:
-                    try:
-                        schema_text = msgdefs.full_text(full_type)
-                    except msgdefs.MessageDefinitionError as exc:
-                        raise BagError(f"bag {str(self.path)!r}: topic {name}: {exc}") from None
-                schema_id = self._writer.register_schema(
-                    name=full_type, encoding="ros2msg", data=schema_text.encode("utf-8")
-                )
-                self._schemas[full_type] = schema_id
-            channel_id = self._writer.register_channel(
-                topic=name,
-                message_encoding="cdr",
-                schema_id=schema_id,
-                metadata={"offered_qos_profiles": dump_qos_list(profiles), "topic_type_hash": type_hash},
-            )
-            self._topics[name] = TopicRecord(name, full_type, profiles, type_hash, channel_id)
-            return channel_id
+                    schema_text, digest = msgdefs.definition(full_type)
+                    type_hash = type_hash or digest
+                elif not type_hash:  # a kept definition (a rebuilt bag): its hash, installed or not
+                    type_hash = msgdefs.hash_of_definition(full_type, schema_text)
+                conn = self._bag.add_connection(name, full_type, msgdef=schema_text, rihs01=type_hash,
+                                                offered_qos_profiles=profiles)
+            except msgdefs.MessageDefinitionError as exc:
+                raise BagError(f"bag {str(self.path)!r}: topic {name}: {exc}") from None
+            except WriterError as exc:
+                raise BagError(f"bag {str(self.path)!r}: topic {name}: {exc}") from None
+            rec = TopicRecord(name, full_type, type_hash, conn)
+            self._topics[name] = rec
+            return rec
 
-    def write(self, topic: str, serialized_cdr_bytes, log_time_ns: int, publish_time_ns: int | None = None,
-              sequence: int = 0) -> None:
+    def write(self, topic: str, serialized_cdr_bytes, log_time_ns: int) -> None:
         """Append one serialised message.
 
         Parameters
@@ -299,26 +257,21 @@ class BagWriter:
             .serialize_message`` output, or what a ``raw=True`` subscription receives).
         log_time_ns : int
             Receive time [ns] (message order in the bag); >= 0.
-        publish_time_ns : int, optional
-            Source time [ns]; default ``log_time_ns`` (MCAP's rule when unknown).
-        sequence : int
-            Publisher sequence number, 0 if unknown.
 
         Raises
         ------
         BagError
             Closed writer, unknown topic, non-bytes payload or negative time.
+        BagWriteError
+            The disk refused a write (then and for every later call).
         """
-        if isinstance(serialized_cdr_bytes, (bytearray, memoryview)):
-            serialized_cdr_bytes = bytes(serialized_cdr_bytes)
-        if not isinstance(serialized_cdr_bytes, bytes):
+        if not isinstance(serialized_cdr_bytes, (bytes, bytearray, memoryview)):
             raise BagError(
                 f"bag {str(self.path)!r}: topic {topic}: payload is {type(serialized_cdr_bytes).__name__}, "
                 "not serialised bytes"
             )
         log_time_ns = int(log_time_ns)
-        publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        if log_time_ns < 0 or publish_time_ns < 0:
+        if log_time_ns < 0:
             raise BagError(f"bag {str(self.path)!r}: topic {topic}: negative time")
         with self._lock:
             self._check_open()
@@ -328,45 +281,27 @@ class BagWriter:
             if self.write_error is not None:
                 raise BagWriteError(self.write_error)
             try:
-                self._writer.add_message(
-                    channel_id=rec.channel_id,
-                    log_time=log_time_ns,
-                    data=serialized_cdr_bytes,
-                    publish_time=publish_time_ns,
-                    sequence=int(sequence) & 0xFFFFFFFF,
-                )
+                self._bag.write(rec.connection, log_time_ns, serialized_cdr_bytes)
             except OSError as exc:  # disk full (ENOSPC), file-size limit (EFBIG), I/O error
                 self.write_error = self._describe_write_error(exc)
                 raise BagWriteError(self.write_error) from None
             rec.message_count += 1
             self._count += 1
-            self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
-            self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
 
-    def write_message(self, topic: str, msg: Any, log_time_ns: int,
-                      publish_time_ns: int | None = None) -> None:
+    def write_message(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Serialise an rclpy message with ``rclpy.serialization.serialize_message`` and write it.
 
         The topic is added with the message's type (default QoS) if it was not added yet.
-
-        Parameters
-        ----------
-        topic : str
-        msg : rclpy message instance
-        log_time_ns : int
-            Receive time [ns].
-        publish_time_ns : int, optional
-            Source time [ns]; default ``log_time_ns``.
         """
         from rclpy.serialization import serialize_message
 
         if topic not in self._topics:
             cls = type(msg)
             self.add_topic(topic, f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}")
-        self.write(topic, serialize_message(msg), log_time_ns, publish_time_ns)
+        self.write(topic, serialize_message(msg), log_time_ns)
 
     def flush(self) -> None:
-        """Finish the chunk in progress and hand the file everything written so far (no fsync).
+        """End the chunk in progress and hand the file everything written so far (no fsync).
 
         What is flushed survives a killed writer process: ``bag reindex`` recovers it. Raises
         :class:`~.errors.BagWriteError` when the disk refuses the write.
@@ -374,32 +309,35 @@ class BagWriter:
         with self._lock:
             if self._closed or self.write_error is not None:
                 return
-            flush = getattr(self._writer, "flush", None)  # mcap >= 1.6
             try:
-                if flush is not None:
-                    flush()
-                else:
-                    self._file.flush()
+                if self._storage.chunk.msgs:  # a chunk without messages stays open
+                    self._storage.close_chunk()
+                self._storage.bio.flush()
             except OSError as exc:
                 self.write_error = self._describe_write_error(exc)
                 raise BagWriteError(self.write_error) from None
 
     def metadata(self) -> dict:
-        """The ``rosbag2_bagfile_information`` document for the bag as written so far.
+        """The ``metadata.yaml`` document ``rosbags`` wrote at :meth:`close`.
 
-        Returns
-        -------
-        dict
-            ``{"rosbag2_bagfile_information": {...}}`` (version 9 layout).
+        Raises
+        ------
+        BagError
+            Before :meth:`close`, or when the bag was not finished (:attr:`write_error`).
         """
-        with self._lock:
-            return self._metadata_locked()
+        if not self._closed or not self.metadata_path.is_file():
+            raise BagError(f"bag {str(self.path)!r}: no metadata.yaml (bag not closed or not finished)")
+        return safe_yaml.load_text(self.metadata_path.read_text(encoding="utf-8"))
 
     def close(self) -> None:
-        """Finish the MCAP file (summary, footer), close it, write ``metadata.yaml``.
+        """Finish the MCAP file (summary, footer) and write ``metadata.yaml`` (``rosbags``), then
+        force both to the disk.
 
-        Idempotent; safe from ``atexit``. If finishing the MCAP fails the file is still closed
-        and the error is raised.
+        Idempotent; safe from ``atexit``. After a refused write (:attr:`write_error`) the file
+        is closed as it is, without ``metadata.yaml`` (its counts would include messages that
+        never reached the disk: ``bag reindex`` rebuilds both from the file), and nothing is
+        raised. A failure while finishing is recorded the same way and raised as
+        :class:`~.errors.BagWriteError`.
         """
         with self._lock:
             if self._closed:
@@ -407,31 +345,20 @@ class BagWriter:
             self._closed = True
             if self._close_at_exit:
                 atexit.unregister(self.close)
-            doc = self._metadata_locked()
-            text = dump_yaml(doc)
-            if self.write_error is not None:
-                # the disk refused a write: finish what still fits, never raise again; no
-                # metadata.yaml (its counts would include messages that never reached the disk):
-                # the recorder reports write_error and `bag reindex` rebuilds both from the file
-                try:
-                    self._writer.finish()
-                except (OSError, ValueError):
-                    pass
-                try:
-                    self._file.close()
-                except OSError:
-                    pass
-                self._index_spool.close()
-                return
             try:
-                self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
-                self._writer.finish()
-                self._file.flush()
-                os.fsync(self._file.fileno())
+                if self.write_error is None:
+                    try:
+                        self._bag.close()
+                        _fsync(self.mcap_path)
+                        _fsync(self.metadata_path)
+                        return
+                    except OSError as exc:
+                        self.write_error = self._describe_write_error(exc)
+                        self._abort()
+                        raise BagWriteError(self.write_error) from None
+                self._abort()
             finally:
-                self._file.close()
                 self._index_spool.close()
-            write_text_atomic(self.metadata_path, text)
 
     def __enter__(self) -> BagWriter:
         return self
@@ -447,6 +374,20 @@ class BagWriter:
             pass
 
     # ------------------------------------------------------------ internals
+    def _abort(self) -> None:
+        """Close the file as it is (the disk refused a write: what is buffered cannot go)."""
+        storage, self._bag.storage = self._bag.storage, None
+        if storage is None:
+            return
+        bio = storage.bio
+        with contextlib.suppress(OSError, ValueError):
+            bio.flush()
+        with contextlib.suppress(OSError, ValueError):
+            bio.close()
+        if not bio.closed:  # a buffered file whose flush failed stays open: close its descriptor
+            with contextlib.suppress(OSError, ValueError):
+                os.close(bio.fileno())
+
     def _describe_write_error(self, exc: OSError) -> str:
         where = self.path.resolve()
         while not os.path.ismount(where) and where != where.parent:
@@ -457,43 +398,3 @@ class BagWriter:
     def _check_open(self) -> None:
         if self._closed:
             raise BagError(f"bag {str(self.path)!r}: writer is closed")
-
-    def _metadata_locked(self) -> dict:
-        start = self._start_ns if self._start_ns is not None else 0
-        duration = (self._end_ns - self._start_ns) if self._start_ns is not None else 0
-        file_name = self.mcap_path.name
-        topics = [
-            {
-                "topic_metadata": {
-                    "name": rec.name,
-                    "type": rec.type_name,
-                    "serialization_format": "cdr",
-                    "offered_qos_profiles": rec.qos_profiles,
-                    "type_description_hash": rec.type_hash,
-                },
-                "message_count": rec.message_count,
-            }
-            for rec in self._topics.values()
-        ]
-        info = {
-            "version": ROSBAG2_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self._count,
-            "topics_with_message_count": topics,
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [file_name],
-            "files": [
-                {
-                    "path": file_name,
-                    "starting_time": {"nanoseconds_since_epoch": start},
-                    "duration": {"nanoseconds": duration},
-                    "message_count": self._count,
-                }
-            ],
-            "custom_data": None,
-            "ros_distro": ROS_DISTRO,
-        }
-        return {"rosbag2_bagfile_information": info}

@@ -1,58 +1,30 @@
-"""Message definitions for MCAP schemas, the way ``ros2 bag record -s mcap`` stores them.
+"""Message types of a bag: definitions and type hashes from ``rosbags``' type store, classes from rclpy.
 
-A rosbag2 MCAP file carries, per message type, one Schema record with encoding
-``ros2msg`` whose data is the *complete message definition*:
-
-* the root type's ``.msg`` text, verbatim;
-* then, for every type it depends on (recursively, each type once, depth first,
-  the dependencies of one ``.msg`` visited in sorted order of their ``pkg/Type``
-  names, as rosbag2's ``LocalMessageDefinitionSource`` does), the separator
-  ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n"`` followed by that type's ``.msg`` text.
-
-``builtin_interfaces/Time`` and ``builtin_interfaces/Duration`` are ordinary
-dependencies here (ROS 2 has no ``time``/``duration`` primitives).
-
-The type hash (``RIHS01_<64 hex>``, REP 2011) is read from the type description
-``.json`` file that rosidl installs next to each ``.msg`` file
-(``share/<pkg>/msg/<Type>.json``, key ``type_hashes``: the entry whose ``type_name``
-is the root type); the generated Python classes of Jazzy do not carry it. When that
-file is missing the hash is left empty (``""``) and the bag then carries an empty
-``topic_type_hash`` / ``type_description_hash``, as rosbag2 does for a type without a
-description.
-
-``.msg`` files are looked up in the ament index (``AMENT_PREFIX_PATH``, via
-``ament_index_python``) and, as a fallback that matters for pip-installed ROS wheels
-(no ``AMENT_PREFIX_PATH``), in ``<sys.prefix>/share/<pkg>/``.
+The MCAP schema of a type (encoding ``ros2msg``: the type's fields, then every type it depends
+on after a line of 80 ``=`` and ``MSG: pkg/Type``) and its type hash (``RIHS01_<64 hex>``,
+REP 2011) come from ``rosbags``' ROS 2 Jazzy type store (``Typestore.generate_msgdef``,
+``Typestore.hash_rihs01``), the same store that ``rosbags.rosbag2.Writer`` uses. A type that
+store does not know (a package of the user's) is read from its installed ``.msg`` file and the
+``.msg`` files of the types it uses (``rosbags.typesys.get_types_from_msg``) and registered
+first. ``.msg`` files are looked up in the ament index (``AMENT_PREFIX_PATH``, via
+``ament_index_python``) and in ``<sys.prefix>/share/<pkg>/`` (where pip-installed ROS wheels
+put them).
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import os
 import re
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-SEPARATOR = "=" * 80
-"""Line between two definitions in a ``ros2msg`` schema (80 ``=`` characters)."""
-
-# .msg primitive types (rosbag2's list, plus wstring which rosbag2 forgets).
-PRIMITIVE_TYPES = frozenset(
-    {
-        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-        "int32", "uint32", "int64", "uint64", "string", "wstring",
-    }
-)
-
-# A field or constant line: type (optionally with array brackets) then whitespace.
-# Same matching rule as rosbag2's MSG_FIELD_TYPE_REGEX, applied line by line.
-_FIELD_TYPE_RE = re.compile(r"^\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 _NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
 _TYPE_RE = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
-MAX_DEPTH = 50
-"""Maximum nesting depth followed before the definition is declared recursive."""
+MAX_TYPES = 500
+"""Most types registered from ``.msg`` files for one root type (a bound on a runaway lookup)."""
 
 
 class MessageDefinitionError(LookupError):
@@ -178,125 +150,119 @@ def msg_text(type_name: str) -> str:
     return find_interface_file(type_name, ".msg").read_text(encoding="utf-8")
 
 
-def msg_dependencies(text: str, package: str) -> list[str]:
-    """Types referenced by the fields of one ``.msg`` text.
-
-    Parameters
-    ----------
-    text : str
-        ``.msg`` file content.
-    package : str
-        Package of that file: unqualified types (``Vector3``) belong to it.
-
-    Returns
-    -------
-    list of str
-        Sorted, unique ``pkg/Type`` names (primitive types excluded).
-    """
-    deps: set[str] = set()
-    for line in text.splitlines():
-        m = _FIELD_TYPE_RE.match(line)
-        if m is None:
-            continue
-        field_type = m.group(1)
-        if field_type in PRIMITIVE_TYPES:
-            continue
-        deps.add(field_type if "/" in field_type else f"{package}/{field_type}")
-    return sorted(deps)
+_STORE = None
+_STORE_LOCK = threading.Lock()
 
 
-@functools.cache
-def full_text(type_name: str) -> str:
-    """Complete ``ros2msg`` definition of a type, as stored in a rosbag2 MCAP schema.
+def typestore():
+    """The process's ``rosbags`` type store (ROS 2 Jazzy), created on first use."""
+    global _STORE
+    with _STORE_LOCK:
+        if _STORE is None:
+            from rosbags.typesys import Stores, get_typestore
+
+            _STORE = get_typestore(Stores.ROS2_JAZZY)
+        return _STORE
+
+
+def _referenced_types(fielddef) -> set[str]:
+    """``pkg/msg/Type`` names inside one field definition tuple of a ``rosbags`` type."""
+    out: set[str] = set()
+    stack = [fielddef]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            if "/" in item:
+                out.add(item)
+        elif isinstance(item, (tuple, list)):
+            stack.extend(item)
+    return out
+
+
+def typestore_with(type_name: str):
+    """The type store, with ``type_name`` and what it uses registered.
 
     Parameters
     ----------
     type_name : str
-        Root type, ``pkg/msg/Type``.
+        ``pkg/msg/Type`` or ``pkg/Type``.
 
     Returns
     -------
-    str
-        Root ``.msg`` text, then ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n" + text`` for
-        every dependency (recursively, each once).
+    rosbags.typesys.store.Typestore
 
     Raises
     ------
     MessageDefinitionError
-        If the type or one of its dependencies has no installed ``.msg`` file, or the
-        definition nests deeper than :data:`MAX_DEPTH`.
+        Malformed name, or a type neither in the store nor installed as a ``.msg`` file.
     """
-    root = parse_type_name(type_name)
-    seen: set[str] = set()
+    from rosbags.typesys import get_types_from_msg
+    from rosbags.typesys.base import TypesysError
 
-    def append(t: TypeName, depth: int) -> str:
-        if depth <= 0:
-            raise MessageDefinitionError(
-                f"message type {type_name!r}: definition nests deeper than {MAX_DEPTH} levels"
-            )
-        text = msg_text(t.full)
-        parts = [text]
-        for dep in msg_dependencies(text, t.package):
-            if dep in seen:
+    full = parse_type_name(type_name).full
+    store = typestore()
+    with _STORE_LOCK:
+        if full in store.fielddefs:
+            return store
+        found: dict = {}
+        pending = [full]
+        while pending:
+            name = pending.pop()
+            if name in found or name in store.fielddefs:
                 continue
-            seen.add(dep)
-            dep_t = parse_type_name(dep)
-            parts.append(f"\n{SEPARATOR}\nMSG: {dep_t.short}\n")
-            parts.append(append(dep_t, depth - 1))
-        return "".join(parts)
+            if len(found) >= MAX_TYPES:
+                raise MessageDefinitionError(f"message type {type_name!r}: uses more than {MAX_TYPES} types")
+            try:
+                types = get_types_from_msg(msg_text(name), parse_type_name(name).full)
+            except TypesysError as exc:
+                raise MessageDefinitionError(f"message type {name!r}: {exc}") from None
+            found.update(types)
+            for _consts, fields in types.values():
+                for _fname, fdef in fields:
+                    pending.extend(_referenced_types(fdef))
+        store.register(found)
+    return store
 
-    return append(root, MAX_DEPTH)
 
+def definition(type_name: str) -> tuple[str, str]:
+    """Complete ``ros2msg`` definition and ``RIHS01_...`` hash of a type (from ``rosbags``).
 
-@functools.cache
-def type_hash(type_name: str) -> str:
-    """REP 2011 type hash of a message type.
-
-    Parameters
-    ----------
-    type_name : str
-        ``pkg/msg/Type``.
-
-    Returns
-    -------
-    str
-        ``"RIHS01_<64 lowercase hex>"``, or ``""`` when no type description file is
-        installed for the type.
+    Raises
+    ------
+    MessageDefinitionError
+        See :func:`typestore_with`.
     """
-    t = parse_type_name(type_name)
+    full = parse_type_name(type_name).full
+    store = typestore_with(full)
+    text, _ = store.generate_msgdef(full, ros_version=2)
+    return text, store.hash_rihs01(full)
+
+
+def hash_of_definition(type_name: str, text: str) -> str:
+    """``RIHS01_...`` hash of a type given its complete ``ros2msg`` definition (the schema text
+    of a bag), for a type that is not installed.
+
+    Raises
+    ------
+    MessageDefinitionError
+        If the text does not define the type completely.
+    """
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from rosbags.typesys.base import TypesysError
+
+    full = parse_type_name(type_name).full
+    store = get_typestore(Stores.EMPTY)
     try:
-        path = find_interface_file(t.full, ".json")
-    except MessageDefinitionError:
-        return ""
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return ""
-    for entry in doc.get("type_hashes", []):
-        if entry.get("type_name") == t.full and str(entry.get("hash_string", "")).startswith("RIHS01_"):
-            return entry["hash_string"]
-    return ""
+        store.register(get_types_from_msg(text, full))
+        return store.hash_rihs01(full)
+    except (TypesysError, KeyError) as exc:
+        raise MessageDefinitionError(f"message type {type_name!r}: definition incomplete ({exc})") from None
 
 
 def schema_for(type_name: str) -> tuple[str, str, bytes]:
-    """MCAP schema triple of a type.
-
-    Parameters
-    ----------
-    type_name : str
-        ``pkg/msg/Type``.
-
-    Returns
-    -------
-    name : str
-        Schema name, ``pkg/msg/Type``.
-    encoding : str
-        ``"ros2msg"``.
-    data : bytes
-        UTF-8 of :func:`full_text`.
-    """
-    t = parse_type_name(type_name)
-    return t.full, "ros2msg", full_text(t.full).encode("utf-8")
+    """MCAP schema triple of a type: ``(pkg/msg/Type, "ros2msg", definition bytes)``."""
+    full = parse_type_name(type_name).full
+    return full, "ros2msg", definition(full)[0].encode("utf-8")
 
 
 def get_message_class(type_name: str):

@@ -6,6 +6,10 @@ are lower-case names (``keep_last``, ``best_effort``, ``transient_local``, ``aut
 durations are ``{sec, nsec}`` (an infinite duration is ``{sec: 9223372036, nsec: 854775807}``,
 i.e. ``2**63 - 1`` ns). In ``metadata.yaml`` the list is real YAML; in the MCAP channel
 metadata (key ``offered_qos_profiles``) the same list is YAML-dumped into a string.
+
+Writing, the mappings go to ``rosbags`` (``rosbags.rosbag2.metadata.parse_qos`` makes its
+``Qos`` objects, its writer dumps them); reading, :func:`parse_qos_list` normalises what a bag
+holds, and :func:`replay_qos` chooses the publisher QoS of a replayed topic.
 """
 
 from __future__ import annotations
@@ -174,24 +178,6 @@ def qos_list(profiles: Any) -> list[dict]:
     if isinstance(profiles, Iterable) and not isinstance(profiles, (str, bytes)):
         return [qos_to_dict(p) for p in profiles]
     raise ValueError(f"QoS profile: {profiles!r} is not a profile or a list of profiles")
-
-
-def dump_qos_list(profiles: list[dict]) -> str:
-    """YAML text of a QoS list, as rosbag2 puts it in the MCAP channel metadata.
-
-    Parameters
-    ----------
-    profiles : list of dict
-        Output of :func:`qos_list`.
-
-    Returns
-    -------
-    str
-        Block-style YAML sequence without a trailing newline (``""`` for an empty list).
-    """
-    if not profiles:
-        return ""
-    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False).rstrip("\n")
 
 
 def parse_qos_list(value: Any) -> list[dict]:

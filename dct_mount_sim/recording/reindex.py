@@ -27,10 +27,35 @@ from pathlib import Path
 
 from mcap.records import Channel, Message, Schema
 
+import yaml
+
+from ..atomic import write_text_atomic as _write_text_atomic
 from . import mcap_scan
-from .bag_writer import BagWriter, dump_yaml, write_text_atomic
+from .bag_writer import ROSBAG2_VERSION, BagWriter
 from .errors import BagError
 from .qos import parse_qos_list
+
+ROS_DISTRO = "jazzy"
+"""``ros_distro`` of a ``metadata.yaml`` written for a bag repaired in place."""
+
+
+class _YamlDumper(yaml.SafeDumper):
+    """SafeDumper writing ``~`` for null like yaml-cpp does."""
+
+
+_YamlDumper.add_representer(
+    type(None), lambda dumper, _v: dumper.represent_scalar("tag:yaml.org,2002:null", "~")
+)
+
+
+def dump_yaml(doc) -> str:
+    """YAML text in block style, key order kept, ``~`` for null."""
+    return yaml.dump(doc, Dumper=_YamlDumper, sort_keys=False, default_flow_style=False, allow_unicode=True)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """``metadata.yaml``: atomic, and forced to the disk (``fsync``)."""
+    _write_text_atomic(path, text, fsync=True)
 
 
 @dataclass
@@ -110,9 +135,9 @@ def _mcap_files(bag: Path) -> list[Path]:
 
 
 def _rebuild_file(src: Path, work: Path) -> tuple[FileReport, dict]:
-    """Write the recoverable content of ``src`` to ``work/recovered_0.mcap``; returns the report
-    and the new file's metadata document."""
-    writer = BagWriter(work, name="recovered", close_at_exit=False)
+    """Write the recoverable content of ``src`` to ``work/recovered.mcap`` (``rosbags`` names
+    the file after its folder); returns the report and the new file's metadata document."""
+    writer = BagWriter(work, close_at_exit=False)
     schemas: dict[int, Schema] = {}
     channels: dict[int, str] = {}
     scan = mcap_scan.ScanResult()
@@ -136,7 +161,7 @@ def _rebuild_file(src: Path, work: Path) -> tuple[FileReport, dict]:
                         topic = channels.get(rec.channel_id)
                         if topic is None:
                             continue
-                        writer.write(topic, rec.data, rec.log_time, rec.publish_time, rec.sequence)
+                        writer.write(topic, rec.data, rec.log_time)
                         report.topics[topic] = report.topics.get(topic, 0) + 1
                         report.messages += 1
                         t = rec.log_time
@@ -293,8 +318,6 @@ def _summary_bytes(units, channels, schemas, safe_end):
 
 
 def _metadata_for(name, channels, schemas, counts, report) -> dict:
-    from .bag_writer import ROS_DISTRO, ROSBAG2_VERSION
-
     start = report.start_ns or 0
     duration = (report.end_ns - report.start_ns) if report.start_ns is not None else 0
     topics = []
@@ -358,13 +381,14 @@ def reindex(path, mode: str = "auto") -> ReindexReport:
     shutil.rmtree(work_root, ignore_errors=True)
     try:
         for k, src in enumerate(files):
-            work = work_root / str(k)
+            work = work_root / str(k) / "recovered"
             try:
                 if mode == "copy" or (mode == "auto" and _room_for_copy(src)):
                     rep, doc = _rebuild_file(src, work)
                     rep.original = _aside(src)
                     src.rename(rep.original)
-                    (work / "recovered_0.mcap").rename(src)
+                    writer_file = work / "recovered.mcap"
+                    writer_file.rename(src)
                 else:
                     rep, doc = _repair_in_place(src)
             except OSError as exc:

@@ -12,17 +12,17 @@ topic_types : string[]
 output_dir : string
     Folder in which the bag folder is created (default ``.``).
 bag_name : string
-    Bag folder name; the MCAP file is ``<output_dir>/<bag_name>/<bag_name>_0.mcap``. Default
+    Bag folder name; the MCAP file is ``<output_dir>/<bag_name>/<bag_name>.mcap``. Default
     ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time at start). The folder must not exist or be empty.
 use_sim_time : bool
     Standard rclpy parameter; set it true in normal use so that log times are sim time.
 
 Behaviour
 ---------
-* Subscriptions take serialised messages (``raw=True``) and write the bytes unchanged:
-  ``log_time`` = node clock now (sim time with ``use_sim_time``; zero before the first
-  ``/clock``), ``publish_time`` = DDS source timestamp (wall clock; the log time if unknown),
-  as rosbag2 does.
+* Subscriptions take serialised messages (``raw=True``) and write the bytes unchanged through
+  ``rosbags.rosbag2.Writer`` (:class:`~dct_mount_sim.recording.bag_writer.BagWriter`): the
+  message time is the node clock now (sim time with ``use_sim_time``; zero before the first
+  ``/clock``).
 * QoS: reliable, keep last 1000, volatile (``/clock``: best effort, keep last 1000, which also
   receives reliable publishers). The lockstep command topics ``/dct/clutch_command``,
   ``/dct/gear_command``, ``/engine/torque_request`` are subscribed once a publisher is seen
@@ -143,7 +143,7 @@ class Recorder(Node):
             self._types[topic] = type_name or None
         name = bag_name or default_bag_name()
         self.bag_path = Path(output_dir or ".") / name
-        self.writer = BagWriter(self.bag_path, name)
+        self.writer = BagWriter(self.bag_path)
         self._lock = threading.Lock()
         self._subs = {}
         self._added: set[str] = set()
@@ -247,18 +247,16 @@ class Recorder(Node):
         self.record(topic, data, info, self.get_clock().now().nanoseconds)
 
     def record(self, topic: str, data: bytes, info, log_ns: int) -> None:
-        """Write one taken message of ``topic`` (CDR ``data``, rclpy message ``info``) at log time
-        ``log_ns`` [ns]: what the subscription callback does with the node clock's time."""
-        pub_ns = 0
-        if isinstance(info, dict):
-            pub_ns = int(info.get("source_timestamp") or 0)
+        """Write one taken message of ``topic`` (CDR ``data``; rclpy's message ``info``, unused:
+        the bag keeps one time per message) at log time ``log_ns`` [ns]: what the subscription
+        callback does with the node clock's time."""
         with self._lock:
             if self._closed:
                 return
             if topic not in self._added:
                 self.writer.add_topic(topic, self._types[topic], self._offered_qos(topic))
                 self._added.add(topic)
-            self.writer.write(topic, data, log_ns, pub_ns if pub_ns > 0 else None)
+            self.writer.write(topic, data, log_ns)
 
     def flush(self) -> None:
         """Write the chunk in progress to the file (what a killed recorder then still leaves)."""

@@ -94,7 +94,7 @@ def written_bag(tmp_path):
             if topic not in bag.topics:
                 qos = {"reliability": "best_effort", "depth": 1} if topic == "/clock" else {"depth": 10}
                 bag.add_topic(topic, type_name, qos)
-            bag.write(topic, serialize_message(msg), t, publish_time_ns=t - 500)
+            bag.write(topic, serialize_message(msg), t)
     return bag_dir, samples
 
 

@@ -31,7 +31,7 @@ def damaged_bag(tmp_path):
     """A bag folder whose third chunk has bytes flipped in its data (metadata.yaml kept)."""
     folder = tmp_path / "bag"
     data = bytearray(jerk_mcap_bytes(folder))
-    mcap = folder / "bag_0.mcap"
+    mcap = folder / "bag.mcap"
     offsets = _chunk_offsets(mcap)
     assert len(offsets) > 4
     at = offsets[2] + 120  # inside the chunk's records (past its header fields)
@@ -75,7 +75,7 @@ def test_complete_bag_has_no_warning(tmp_path):
 def test_metadata_paths_must_stay_in_the_bag_folder(tmp_path, entry):
     folder = tmp_path / "bag"
     jerk_mcap_bytes(folder)
-    shutil.copy(folder / "bag_0.mcap", tmp_path / "outside.mcap")
+    shutil.copy(folder / "bag.mcap", tmp_path / "outside.mcap")
     meta = folder / "metadata.yaml"
     doc = yaml.safe_load(meta.read_text())
     doc["rosbag2_bagfile_information"]["relative_file_paths"] = [entry]
@@ -88,7 +88,7 @@ def test_metadata_paths_must_stay_in_the_bag_folder(tmp_path, entry):
 def test_metadata_path_through_a_link_is_refused(tmp_path):
     folder = tmp_path / "bag"
     jerk_mcap_bytes(folder)
-    shutil.copy(folder / "bag_0.mcap", tmp_path / "outside.mcap")
+    shutil.copy(folder / "bag.mcap", tmp_path / "outside.mcap")
     os.symlink(tmp_path / "outside.mcap", folder / "link.mcap")
     meta = folder / "metadata.yaml"
     doc = yaml.safe_load(meta.read_text())

@@ -24,7 +24,7 @@ def one_line(exc: BaseException) -> str:
 
 def test_bare_mcap_and_folder_without_metadata_yaml(written_bag):
     bag_dir, samples = written_bag
-    with BagReader(bag_dir / "sample_bag_0.mcap") as bare:
+    with BagReader(bag_dir / "sample_bag.mcap") as bare:
         assert bare.message_count == len(samples)
         assert bare.metadata is not None and bare.metadata["version"] == 9  # from the rosbag2 record
         bare_msgs = [(m.topic, m.log_time_ns, m.data) for m in bare.messages(raw=True)]
@@ -69,10 +69,10 @@ def test_split_bag_is_merged_in_log_time_order(tmp_path):
         parts.append(d)
     bag = tmp_path / "split"
     bag.mkdir()
-    shutil.copy(parts[0] / "split_0.mcap", bag / "split_0.mcap")
-    shutil.copy(parts[1] / "split_0.mcap", bag / "split_1.mcap")
+    shutil.copy(parts[0] / "split.mcap", bag / "split.mcap")
+    shutil.copy(parts[1] / "split.mcap", bag / "split_1.mcap")
     meta = yaml.safe_load((parts[0] / "metadata.yaml").read_text())
-    meta["rosbag2_bagfile_information"]["relative_file_paths"] = ["split_0.mcap", "split_1.mcap"]
+    meta["rosbag2_bagfile_information"]["relative_file_paths"] = ["split.mcap", "split_1.mcap"]
     (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
     with BagReader(bag) as r:
         assert len(r.files) == 2
@@ -145,7 +145,7 @@ def test_path_and_metadata_errors(tmp_path):
     gone.mkdir()
     (gone / "metadata.yaml").write_text(
         "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
-        "  relative_file_paths: [gone_0.mcap]\n"
+        "  relative_file_paths: [gone.mcap]\n"
     )
     with pytest.raises(BagError, match="missing"):
         BagReader(gone)
@@ -189,7 +189,7 @@ def test_compressed_chunks_are_read(tmp_path, compression):
         w = Writer(f, compression=compression, chunk_size=256)
         w.start(profile="ros2", library="test")
         sid = w.register_schema("geometry_msgs/msg/Vector3", "ros2msg",
-                                msgdefs.full_text("geometry_msgs/msg/Vector3").encode())
+                                msgdefs.schema_for("geometry_msgs/msg/Vector3")[2])
         cid = w.register_channel("/v", "cdr", sid)
         for i in range(40):
             w.add_message(cid, log_time=i, data=serialize_message(Vector3(x=float(i))), publish_time=i)

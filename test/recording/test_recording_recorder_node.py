@@ -234,7 +234,7 @@ def test_recorder_process_stops_on_signal_with_valid_bag(ros_context, tmp_path, 
     assert (bag_dir / "metadata.yaml").is_file()
     from mcap.reader import make_reader
 
-    with open(bag_dir / "proc_0.mcap", "rb") as f:
+    with open(bag_dir / "proc.mcap", "rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics is not None and summary.chunk_indexes
     with BagReader(bag_dir) as bag:

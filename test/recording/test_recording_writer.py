@@ -1,4 +1,5 @@
-"""BagWriter round trip, checked with two independent readers (mcap + mcap_ros2, rosbags)."""
+"""BagWriter (``rosbags.rosbag2.Writer``, MCAP storage) round trip, checked with two independent
+readers (mcap + mcap_ros2, rosbags), and what it adds: flush, refused writes, atexit."""
 
 from __future__ import annotations
 
@@ -16,8 +17,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from dct_mount_sim.recording import msgdefs
 from dct_mount_sim.recording.bag_reader import BagReader
-from dct_mount_sim.recording.bag_writer import CHUNK_SIZE, BagWriter
-from dct_mount_sim.recording.errors import BagError, BagExistsError, TruncatedBagWarning
+from dct_mount_sim.recording.bag_writer import BagWriter
+from dct_mount_sim.recording.errors import BagError, BagExistsError, BagWriteError, TruncatedBagWarning
 
 QOS_KEYS = ["history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
             "liveliness_lease_duration", "avoid_ros_namespace_conventions"]
@@ -32,12 +33,12 @@ def by_topic(samples):
 
 def test_layout_and_metadata_yaml(written_bag):
     bag_dir, samples = written_bag
-    assert sorted(os.listdir(bag_dir)) == ["metadata.yaml", "sample_bag_0.mcap"]  # no temp files left
+    assert sorted(os.listdir(bag_dir)) == ["metadata.yaml", "sample_bag.mcap"]  # no temp files left
     doc = yaml.safe_load((bag_dir / "metadata.yaml").read_text())
     info = doc["rosbag2_bagfile_information"]
-    assert list(info) == ["version", "storage_identifier", "duration", "starting_time", "message_count",
-                          "topics_with_message_count", "compression_format", "compression_mode",
-                          "relative_file_paths", "files", "custom_data", "ros_distro"]
+    assert sorted(info) == sorted(["version", "storage_identifier", "duration", "starting_time", "message_count",
+                                   "topics_with_message_count", "compression_format", "compression_mode",
+                                   "relative_file_paths", "files", "custom_data", "ros_distro"])
     times = [t for *_, t in samples]
     assert info["version"] == 9
     assert info["storage_identifier"] == "mcap"
@@ -45,23 +46,23 @@ def test_layout_and_metadata_yaml(written_bag):
     assert info["starting_time"] == {"nanoseconds_since_epoch": min(times)}
     assert info["duration"] == {"nanoseconds": max(times) - min(times)}
     assert info["compression_format"] == "" and info["compression_mode"] == ""
-    assert info["relative_file_paths"] == ["sample_bag_0.mcap"]
-    assert info["files"] == [{"path": "sample_bag_0.mcap",
+    assert info["relative_file_paths"] == ["sample_bag.mcap"]
+    assert info["files"] == [{"path": "sample_bag.mcap",
                               "starting_time": {"nanoseconds_since_epoch": min(times)},
                               "duration": {"nanoseconds": max(times) - min(times)},
                               "message_count": len(samples)}]
-    assert info["custom_data"] is None and info["ros_distro"] == "jazzy"
+    assert info["custom_data"] is None and info["ros_distro"] == "rosbags"
     expected = {topic: (v[0][0], len(v)) for topic, v in by_topic(samples).items()}
     got = {}
     for entry in info["topics_with_message_count"]:
         tm = entry["topic_metadata"]
-        assert list(tm) == ["name", "type", "serialization_format", "offered_qos_profiles",
-                            "type_description_hash"]
+        assert sorted(tm) == sorted(["name", "type", "serialization_format", "offered_qos_profiles",
+                                     "type_description_hash"])
         assert tm["serialization_format"] == "cdr"
-        assert tm["type_description_hash"] == msgdefs.type_hash(tm["type"])
+        assert tm["type_description_hash"] == msgdefs.definition(tm["type"])[1]
         assert tm["type_description_hash"].startswith("RIHS01_")
         assert isinstance(tm["offered_qos_profiles"], list)  # v9: a real YAML list
-        assert list(tm["offered_qos_profiles"][0]) == QOS_KEYS
+        assert sorted(tm["offered_qos_profiles"][0]) == sorted(QOS_KEYS)
         got[tm["name"]] = (tm["type"], entry["message_count"])
     assert got == expected
     clock = next(e for e in info["topics_with_message_count"] if e["topic_metadata"]["name"] == "/clock")
@@ -72,7 +73,7 @@ def test_layout_and_metadata_yaml(written_bag):
 
 def test_mcap_records_with_mcap_ros2_decoder(written_bag):
     bag_dir, samples = written_bag
-    path = bag_dir / "sample_bag_0.mcap"
+    path = bag_dir / "sample_bag.mcap"
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         header = reader.get_header()
@@ -88,26 +89,26 @@ def test_mcap_records_with_mcap_ros2_decoder(written_bag):
         assert {s.name for s in summary.schemas.values()} == set(types.values())
         for schema in summary.schemas.values():
             assert schema.encoding == "ros2msg"
-            assert schema.data.decode() == msgdefs.full_text(schema.name)
+            assert schema.data.decode() == msgdefs.definition(schema.name)[0]
         assert {c.topic for c in summary.channels.values()} == set(types)
         for ch in summary.channels.values():
             assert ch.message_encoding == "cdr"
-            assert sorted(ch.metadata) == ["offered_qos_profiles", "topic_type_hash"]
-            assert ch.metadata["topic_type_hash"] == msgdefs.type_hash(types[ch.topic])
+            assert sorted(ch.metadata) == ["offered_qos_profiles"]  # rosbags: no topic_type_hash here
             qos = yaml.safe_load(ch.metadata["offered_qos_profiles"])
-            assert isinstance(qos, list) and list(qos[0]) == QOS_KEYS
+            assert isinstance(qos, list) and sorted(qos[0]) == sorted(QOS_KEYS)
             assert summary.schemas[ch.schema_id].name == types[ch.topic]
         metas = list(reader.iter_metadata())
         assert [m.name for m in metas] == ["rosbag2"]
         embedded = yaml.safe_load(metas[0].metadata["serialized_metadata"])
-        assert embedded == yaml.safe_load((bag_dir / "metadata.yaml").read_text())
+        # rosbags embeds the inner mapping of metadata.yaml
+        assert embedded == yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
 
         decoded = list(reader.iter_decoded_messages(log_time_order=True))
     expected = sorted(samples, key=lambda s: s[3])
     assert len(decoded) == len(expected)
     for (schema, channel, message, obj), (topic, type_name, msg, t) in zip(decoded, expected, strict=True):
         assert channel.topic == topic and schema.name == type_name
-        assert message.log_time == t and message.publish_time == t - 500
+        assert message.log_time == t and message.publish_time == t  # rosbags: one time per message
         if topic == "/vehicle/jerk":
             assert (obj.vector.x, obj.vector.y, obj.vector.z) == (msg.vector.x, msg.vector.y, msg.vector.z)
             assert obj.header.frame_id == "vehicle"
@@ -139,7 +140,7 @@ def test_rosbags_reader_on_directory(written_bag):
         counts = {c.topic: c.msgcount for c in reader.connections}
         assert counts == {topic: len(v) for topic, v in by_topic(samples).items()}
         for c in reader.connections:
-            assert c.digest == msgdefs.type_hash(c.msgtype)
+            assert c.digest == msgdefs.definition(c.msgtype)[1] == store.hash_rihs01(c.msgtype)
             assert c.ext.serialization_format == "cdr"
             assert len(c.ext.offered_qos_profiles) == 1
         got = []
@@ -163,7 +164,7 @@ def test_rosbags_reads_the_schema_text_of_a_bare_mcap(written_bag):
     from rosbags.typesys import get_types_from_msg
 
     bag_dir, _ = written_bag
-    with BagReader(bag_dir / "sample_bag_0.mcap") as bag:
+    with BagReader(bag_dir / "sample_bag.mcap") as bag:
         for info in bag.topics.values():
             types = get_types_from_msg(info.schema_text, info.type_name)
             assert info.type_name in types
@@ -186,23 +187,30 @@ def test_our_reader_values_and_order(written_bag):
     assert {m.log_time_ns for m in window} == {1_010_000_000 + k for k in range(4)}
 
 
-def test_chunks_respect_chunk_size_and_are_indexed(tmp_path):
+def test_chunks_end_at_a_flush_or_past_1_mib_and_are_indexed(tmp_path):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     js = JointState()
     js.position = [float(i) for i in range(2000)]  # ~16 KB per message
     data = serialize_message(js)
-    n = 120  # ~1.9 MB > 2 chunks
+    n = 200  # ~3.2 MB: rosbags ends a chunk once it exceeds 1 MiB
     with BagWriter(tmp_path / "big") as bag:
         bag.add_topic("/driveline/joint_states", "sensor_msgs/msg/JointState")
         for i in range(n):
             bag.write("/driveline/joint_states", data, i * 1000)
-    with open(tmp_path / "big" / "big_0.mcap", "rb") as f:
+            if i in (9, 10):
+                bag.flush()  # a chunk of 10 messages, one of 1, then full ones
+        bag.flush()
+        bag.flush()  # nothing open: no empty chunk
+    with open(tmp_path / "big" / "big.mcap", "rb") as f:
         summary = make_reader(f).get_summary()
-    assert len(summary.chunk_indexes) >= 2
-    for ci in summary.chunk_indexes[:-1]:
-        assert CHUNK_SIZE < ci.uncompressed_size <= CHUNK_SIZE + len(data) + 64
+    sizes = [ci.uncompressed_size for ci in summary.chunk_indexes]
+    assert len(sizes) >= 4 and all(s > 0 for s in sizes)
+    record = len(data) + 31  # message record: opcode, length, channel, sequence, two times
+    assert 10 * record <= sizes[0] <= 10 * record + 2048 and sizes[1] == record  # first: schema, channel
+    for size in sizes[2:-1]:
+        assert 2**20 < size <= 2**20 + record
     with BagReader(tmp_path / "big") as bag:
         assert [m.log_time_ns for m in bag.messages(raw=True)] == [i * 1000 for i in range(n)]
 
@@ -217,9 +225,9 @@ def test_refuses_non_empty_dir_accepts_empty_dir(tmp_path):
     assert sorted(os.listdir(full)) == ["x.txt"]
     empty = tmp_path / "empty"
     empty.mkdir()
-    with BagWriter(empty, name="custom") as bag:
-        assert bag.mcap_path == empty / "custom_0.mcap"
-    assert sorted(os.listdir(empty)) == ["custom_0.mcap", "metadata.yaml"]
+    with BagWriter(empty) as bag:
+        assert bag.mcap_path == empty / "empty.mcap"
+    assert sorted(os.listdir(empty)) == ["empty.mcap", "metadata.yaml"]
     afile = tmp_path / "afile"
     afile.write_text("")
     with pytest.raises(BagExistsError):
@@ -229,7 +237,8 @@ def test_refuses_non_empty_dir_accepts_empty_dir(tmp_path):
 def test_api_errors_and_idempotent_close(tmp_path):
     bag = BagWriter(tmp_path / "b", close_at_exit=False)
     bag.add_topic("/vehicle/jerk", "geometry_msgs/msg/Vector3Stamped")
-    assert bag.add_topic("/vehicle/jerk", "geometry_msgs/msg/Vector3Stamped") == 1  # same again: no-op
+    first = bag.topics["/vehicle/jerk"]
+    assert bag.add_topic("/vehicle/jerk", "geometry_msgs/msg/Vector3Stamped") is first  # same again: no-op
     with pytest.raises(BagError, match="already added with type"):
         bag.add_topic("/vehicle/jerk", "geometry_msgs/msg/AccelStamped")
     with pytest.raises(BagError, match="not a fully qualified name"):
@@ -270,18 +279,19 @@ WRITER_SCRIPT = textwrap.dedent(
     import os, sys, signal, time
     from geometry_msgs.msg import Vector3Stamped
     from dct_mount_sim.recording.bag_writer import BagWriter
-    bag = BagWriter(sys.argv[1], chunk_size=1024)
+    bag = BagWriter(sys.argv[1])
     for i in range(200):
         m = Vector3Stamped(); m.vector.x = float(i)
         bag.write_message("/vehicle/jerk", m, i)
+        if i % 20 == 19 and i < 150:
+            bag.flush()                  # what the recorder does every 0.1 s
     mode = sys.argv[2]
     if mode == "exit":
         sys.exit(3)                      # no close(): atexit must finish the file
     if mode == "raise":
         raise RuntimeError("uncaught")   # atexit runs after the traceback
     if mode == "kill":
-        bag._file.flush()                # complete chunks reach the file; the open chunk does not
-        os.kill(os.getpid(), signal.SIGKILL)
+        os.kill(os.getpid(), signal.SIGKILL)  # the flushed chunks are in the file, the open one is not
     """
 )
 
@@ -310,5 +320,48 @@ def test_killed_writer_leaves_truncated_file_that_reads_with_warning(tmp_path):
             assert r.truncated
             xs = [m.message.vector.x for m in r.messages()]
     assert any(issubclass(w.category, TruncatedBagWarning) for w in caught)
-    assert 0 < len(xs) < 200  # the finished chunks, not the one in memory
-    assert xs == [float(i) for i in range(len(xs))]
+    assert xs == [float(i) for i in range(140)]  # every flushed message, not the open chunk
+
+
+def test_refused_write_is_one_line_and_closes_quietly(tmp_path):
+    """A file-size limit (as a full disk) refuses the write that ends a chunk: one line naming
+    the disk, nothing more is written, close() does not raise and writes no metadata.yaml."""
+    script = textwrap.dedent(
+        """
+        import resource, sys
+        from geometry_msgs.msg import Vector3Stamped
+        from dct_mount_sim.recording.bag_writer import BagWriter
+        from dct_mount_sim.recording.errors import BagWriteError
+        resource.setrlimit(resource.RLIMIT_FSIZE, (40_000, 40_000))
+        bag = BagWriter(sys.argv[1])
+        written = 0
+        try:
+            for i in range(100_000):
+                m = Vector3Stamped(); m.vector.x = float(i)
+                bag.write_message("/vehicle/jerk", m, i)
+                written += 1
+                if i % 20 == 19:
+                    bag.flush()
+        except BagWriteError as exc:
+            print(written, exc, sep="\\n")
+        bag.close()
+        bag.close()
+        try:
+            bag.write("/vehicle/jerk", b"\\x00\\x01\\x00\\x00", 0)
+        except Exception as exc:
+            print(type(exc).__name__)
+        """
+    )
+    bag_dir = tmp_path / "b"
+    proc = subprocess.run([sys.executable, "-c", script, str(bag_dir)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    written, line, after = proc.stdout.splitlines()
+    assert "writing failed on the disk mounted at" in line and "File too large" in line and str(bag_dir) in line
+    assert after == "BagError"
+    assert not (bag_dir / "metadata.yaml").exists()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TruncatedBagWarning)
+        with BagReader(bag_dir) as r:
+            xs = [m.message.vector.x for m in r.messages()]
+    assert xs == [float(i) for i in range(len(xs))] and 0 < len(xs) <= int(written)
+    assert issubclass(BagWriteError, BagError)

@@ -21,13 +21,13 @@ def _unfinished_bag(tmp_path, fraction):
     folder = tmp_path / "bag"
     data = jerk_mcap_bytes(folder)
     (folder / "metadata.yaml").unlink()
-    (folder / "bag_0.mcap").write_bytes(data[: int(len(data) * fraction)])
+    (folder / "bag.mcap").write_bytes(data[: int(len(data) * fraction)])
     return folder, data
 
 
 def test_reindex_recovers_every_complete_chunk(tmp_path):
     folder, _data = _unfinished_bag(tmp_path, 0.6)
-    cut_bytes = (folder / "bag_0.mcap").read_bytes()
+    cut_bytes = (folder / "bag.mcap").read_bytes()
     with pytest.warns(UserWarning):
         with BagReader(folder) as r:
             readable = [m.message.vector.x for m in r.messages()]
@@ -35,9 +35,9 @@ def test_reindex_recovers_every_complete_chunk(tmp_path):
     rep = reindex(folder)
     assert rep.messages == len(readable)
     assert rep.files[0].topics == {"/vehicle/jerk": len(readable)}
-    assert (folder / "bag_0.mcap.orig").read_bytes() == cut_bytes  # the original is kept aside
+    assert (folder / "bag.mcap.orig").read_bytes() == cut_bytes  # the original is kept aside
     assert (folder / "metadata.yaml").is_file()
-    assert "recovered" in rep.summary() and "bag_0.mcap.orig" in rep.summary()
+    assert "recovered" in rep.summary() and "bag.mcap.orig" in rep.summary()
     counts = assert_opens_everywhere(folder)
     assert counts == {"/vehicle/jerk": len(readable)}
     with warnings.catch_warnings():
@@ -51,11 +51,11 @@ def test_reindex_skips_a_damaged_chunk(tmp_path):
     from mcap.reader import make_reader
 
     folder, data = _unfinished_bag(tmp_path, 1.0)
-    with open(folder / "bag_0.mcap", "rb") as f:
+    with open(folder / "bag.mcap", "rb") as f:
         offsets = [c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes]
     raw = bytearray(data)
     raw[offsets[1] + 120] ^= 0xFF
-    (folder / "bag_0.mcap").write_bytes(bytes(raw))
+    (folder / "bag.mcap").write_bytes(bytes(raw))
     rep = reindex(folder)
     assert [c.number for c in rep.files[0].damaged_chunks] == [1]
     assert 0 < N - rep.messages < N // 3
@@ -80,12 +80,12 @@ def test_in_place_repair_needs_no_copy(tmp_path, fraction):
     """A full disk has no room for a rewritten copy: the file is cut after its last complete chunk
     and a new summary appended; it then opens in every reader."""
     folder, data = _unfinished_bag(tmp_path, fraction)
-    size = (folder / "bag_0.mcap").stat().st_size
+    size = (folder / "bag.mcap").stat().st_size
     rep = reindex(folder, mode="in_place")
     assert rep.files[0].in_place
-    assert not (folder / "bag_0.mcap.orig").exists()
+    assert not (folder / "bag.mcap.orig").exists()
     if fraction < 1:
-        assert (folder / "bag_0.mcap.tail").stat().st_size == size - rep.files[0].readable_bytes
+        assert (folder / "bag.mcap.tail").stat().st_size == size - rep.files[0].readable_bytes
     counts = assert_opens_everywhere(folder)
     assert counts == {"/vehicle/jerk": rep.messages}
     with BagReader(folder) as r:
@@ -101,14 +101,14 @@ def test_in_place_repair_gives_up_chunks_when_the_summary_does_not_fit(tmp_path)
     from mcap.reader import make_reader
 
     folder, data = _unfinished_bag(tmp_path, 0.7)
-    with open(tmp_path / "bag" / "bag_0.mcap.full", "wb") as f:
+    with open(tmp_path / "bag" / "bag.mcap.full", "wb") as f:
         f.write(data)
-    with open(tmp_path / "bag" / "bag_0.mcap.full", "rb") as f:
+    with open(tmp_path / "bag" / "bag.mcap.full", "rb") as f:
         s = make_reader(f).get_summary()
-    (tmp_path / "bag" / "bag_0.mcap.full").unlink()
+    (tmp_path / "bag" / "bag.mcap.full").unlink()
     ends = [c.chunk_start_offset + c.chunk_length + c.message_index_length for c in s.chunk_indexes]
     cut = max(e for e in ends if e < len(data) * 0.7)  # ends exactly after a chunk and its indexes
-    (folder / "bag_0.mcap").write_bytes(data[:cut])
+    (folder / "bag.mcap").write_bytes(data[:cut])
     code = (
         "import resource, sys; from dct_mount_sim.recording.reindex import reindex; "
         f"resource.setrlimit(resource.RLIMIT_FSIZE, ({cut + 64}, {cut + 64})); "

@@ -90,7 +90,7 @@ def test_every_default_topic_decodes_with_viewer_libraries(viewer_check, tmp_pat
                 bag.write(topic, serialize_message(messages_for(type_name, k)), t)
                 expected[topic] = expected.get(topic, 0) + 1
                 t += 1_000_000
-    rc, report, err = run_check(viewer_check, tmp_path / "viewer" / "viewer_0.mcap")
+    rc, report, err = run_check(viewer_check, tmp_path / "viewer" / "viewer.mcap")
     assert rc == 0, err
     assert report["profile"] == "ros2"
     assert {topic: v["count"] for topic, v in report["topics"].items()} == expected
@@ -109,7 +109,7 @@ def test_schema_missing_a_dependency_is_reported(viewer_check, tmp_path):
     with BagWriter(tmp_path / "broken") as bag:
         bag.add_topic("/mount/total_wrench", "geometry_msgs/msg/WrenchStamped", schema_text=root_only)
         bag.write("/mount/total_wrench", serialize_message(WrenchStamped()), 1)
-    rc, report, err = run_check(viewer_check, tmp_path / "broken" / "broken_0.mcap")
+    rc, report, err = run_check(viewer_check, tmp_path / "broken" / "broken.mcap")
     assert rc == 1
     assert report["errors"] and "geometry_msgs/msg/WrenchStamped" in report["errors"][0]
     assert report["topics"]["/mount/total_wrench"]["count"] == 0
@@ -124,7 +124,7 @@ def test_bad_payloads_are_reported(viewer_check, tmp_path):
         bag.write("/sim/status", serialize_message(Vector3(x=1e300, y=2.0, z=3.0)), 1)  # too short
         bag.add_topic("/vehicle/jerk", "geometry_msgs/msg/Vector3Stamped")
         bag.write("/vehicle/jerk", serialize_message(WrenchStamped()), 2)  # 24 bytes too long
-    rc, report, _err = run_check(viewer_check, tmp_path / "badpayload" / "badpayload_0.mcap")
+    rc, report, _err = run_check(viewer_check, tmp_path / "badpayload" / "badpayload.mcap")
     assert rc == 1
     assert any("/sim/status" in e for e in report["errors"])
     assert any("/vehicle/jerk" in e and "24 byte(s) left" in e for e in report["errors"])
@@ -136,7 +136,7 @@ def test_unfinished_file_is_refused_by_indexed_reader(viewer_check, tmp_path):
     with BagWriter(tmp_path / "cut") as bag:
         for i in range(50):
             bag.write_message("/vehicle/jerk", Vector3Stamped(), i)
-    data = (tmp_path / "cut" / "cut_0.mcap").read_bytes()
+    data = (tmp_path / "cut" / "cut.mcap").read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: len(data) // 2])
     rc, report, err = run_check(viewer_check, cut)
