@@ -28,9 +28,10 @@ def _chunk_offsets(path):
 
 @pytest.fixture
 def damaged_bag(tmp_path):
-    """A bag folder whose third chunk has bytes flipped in its data (metadata.yaml kept)."""
+    """A bag folder whose third chunk has bytes flipped in its data (metadata.yaml kept); the file
+    carries chunk CRCs as ``ros2 bag record`` writes them."""
     folder = tmp_path / "bag"
-    data = bytearray(jerk_mcap_bytes(folder))
+    data = bytearray(jerk_mcap_bytes(folder, chunk_crcs=True))
     mcap = folder / "bag.mcap"
     offsets = _chunk_offsets(mcap)
     assert len(offsets) > 4

@@ -6,7 +6,6 @@ import struct
 
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
 
 from dct_mount_sim.recording import index_spool
@@ -20,7 +19,7 @@ def float64_cdr(value: float) -> bytes:
 def write_bag(folder, monkeypatch=None, n: int = 2000, flush_every: int = 7) -> BagWriter:
     if monkeypatch is not None:  # the library's own in-memory list
         monkeypatch.setattr(index_spool, "install", lambda writer: index_spool.ChunkIndexSpool())
-    w = BagWriter(folder, name="b")
+    w = BagWriter(folder)
     w.add_topic("/a", "std_msgs/msg/Float64")
     w.add_topic("/b", "std_msgs/msg/Float64")
     for i in range(n):
@@ -38,13 +37,13 @@ def summary(path):
 
 def test_spooled_summary_equals_the_in_memory_one(tmp_path, monkeypatch):
     spooled = write_bag(tmp_path / "spooled")
-    held_in_writer = spooled._writer._Writer__chunk_indices
+    held_in_writer = spooled._storage.chunks
     assert isinstance(held_in_writer, index_spool.ChunkIndexSpool)
     chunks = len(held_in_writer)
     assert chunks == 2000 // 7  # a chunk per flush; the last rows are still in the open chunk
     spooled.close()
     plain = write_bag(tmp_path / "plain", monkeypatch)
-    assert isinstance(plain._writer._Writer__chunk_indices, list)
+    assert isinstance(plain._storage.chunks, list)
     plain.close()
     a, b = summary(spooled.mcap_path), summary(plain.mcap_path)
     assert len(a.chunk_indexes) == len(b.chunk_indexes) == a.statistics.chunk_count == chunks + 1
@@ -60,7 +59,9 @@ def test_spool_keeps_no_records_in_memory(tmp_path):
     assert len(spool) >= 100 and spool.nbytes > 50 * len(spool)
     assert not [v for v in vars(spool).values() if isinstance(v, (list, dict))]
     records = list(spool)
-    assert len(records) == len(spool) and records[0].data[0] == 0x08  # CHUNK_INDEX opcode
+    assert len(records) == len(spool)
+    held = records[0].getvalue()  # body of a chunk index record: message start and end time first
+    assert records[0].tell() == len(held) and struct.unpack_from("<QQ", held) == (0, 6_000_001)
     w.close()
 
 
@@ -68,9 +69,12 @@ def test_install_refuses_an_unknown_writer_layout():
     class Other:
         pass
 
-    with pytest.raises(RuntimeError, match="unsupported mcap version"):
+    with pytest.raises(RuntimeError, match="unsupported rosbags version"):
         index_spool.install(Other())
-    import io
-
-    w = Writer(io.BytesIO())
-    assert isinstance(index_spool.install(w), index_spool.ChunkIndexSpool)
+    full = Other()
+    full.chunks = [object()]  # already holding indexes: too late to replace
+    with pytest.raises(RuntimeError, match="unsupported rosbags version"):
+        index_spool.install(full)
+    fresh = Other()
+    fresh.chunks = []
+    assert isinstance(index_spool.install(fresh), index_spool.ChunkIndexSpool)

@@ -1,4 +1,4 @@
-"""Complete message definitions and type hashes (rosbag2's ros2msg schema layout)."""
+"""Message definitions and type hashes from rosbags' type store, checked against what rosidl installs."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from dct_mount_sim.recording import msgdefs
+from dct_mount_sim.recording.topics import DEFAULT_TOPICS
 
 SEP = "\n" + "=" * 80 + "\nMSG: "
 
@@ -24,81 +25,64 @@ def split_schema(text: str) -> tuple[str, list[tuple[str, str]]]:
     return parts[0], deps
 
 
-def share_msg(pkg: str, name: str) -> str:
-    return (Path(sys.prefix) / "share" / pkg / "msg" / f"{name}.msg").read_text()
+@pytest.mark.parametrize("type_name", sorted(set(DEFAULT_TOPICS.values())))
+def test_hash_of_every_recorded_type_equals_rosidls(type_name):
+    """rosbags computes the RIHS01 hash; rosidl installs its own next to the .msg file."""
+    t = msgdefs.parse_type_name(type_name)
+    doc = json.loads((Path(sys.prefix) / "share" / t.package / "msg" / f"{t.name}.json").read_text())
+    installed = next(e["hash_string"] for e in doc["type_hashes"] if e["type_name"] == t.full)
+    text, digest = msgdefs.definition(type_name)
+    assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", digest) and digest == installed
+    assert msgdefs.hash_of_definition(type_name, text) == installed  # from the schema text alone
 
 
-def test_accel_stamped_definition_is_root_then_each_dependency_once():
-    text = msgdefs.full_text("geometry_msgs/msg/AccelStamped")
-    root, deps = split_schema(text)
-    assert root == share_msg("geometry_msgs", "AccelStamped")
+def test_definition_is_root_then_each_dependency_once():
+    root, deps = split_schema(msgdefs.definition("geometry_msgs/msg/WrenchStamped")[0])
+    assert root.splitlines() == ["std_msgs/Header header", "geometry_msgs/Wrench wrench"]
     names = [n for n, _ in deps]
-    # Depth first, dependencies of one file in sorted order (rosbag2's std::set), each once.
-    assert names == ["geometry_msgs/Accel", "geometry_msgs/Vector3", "std_msgs/Header",
-                     "builtin_interfaces/Time"]
-    for name, body in deps:
-        pkg, typ = name.split("/")
-        assert body == share_msg(pkg, typ)
-
-
-def test_dependency_shared_by_two_fields_appears_once():
-    text = msgdefs.full_text("geometry_msgs/msg/WrenchStamped")
-    _, deps = split_schema(text)
-    names = [n for n, _ in deps]
-    assert names.count("geometry_msgs/Vector3") == 1
-    assert set(names) == {"geometry_msgs/Wrench", "geometry_msgs/Vector3", "std_msgs/Header",
-                          "builtin_interfaces/Time"}
-
-
-def test_array_fields_and_constants_are_followed():
-    _, deps = split_schema(msgdefs.full_text("diagnostic_msgs/msg/DiagnosticArray"))
-    names = [n for n, _ in deps]
-    assert names == ["diagnostic_msgs/DiagnosticStatus", "diagnostic_msgs/KeyValue", "std_msgs/Header",
-                     "builtin_interfaces/Time"]
-
-
-def test_clock_has_builtin_time_dependency():
-    root, deps = split_schema(msgdefs.full_text("rosgraph_msgs/msg/Clock"))
-    assert "builtin_interfaces/Time clock" in root
-    assert [n for n, _ in deps] == ["builtin_interfaces/Time"]
-
-
-def test_primitive_only_message_has_no_separator():
-    assert "=" * 80 not in msgdefs.full_text("builtin_interfaces/msg/Time")
-
-
-def test_msg_dependencies_parser():
-    text = "# comment Foo bar\nuint8 A=1\nfloat64[] x\nstd_msgs/Header header\nVector3[3] v\nstring<=5 s\n"
-    assert msgdefs.msg_dependencies(text, "geometry_msgs") == ["geometry_msgs/Vector3", "std_msgs/Header"]
-
-
-def test_type_hash_comes_from_installed_type_description():
-    h = msgdefs.type_hash("geometry_msgs/msg/Vector3Stamped")
-    assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", h)
-    doc = json.loads((Path(sys.prefix) / "share/geometry_msgs/msg/Vector3Stamped.json").read_text())
-    assert h == doc["type_hashes"][0]["hash_string"]
-    assert h != msgdefs.type_hash("geometry_msgs/msg/Vector3")
+    assert sorted(names) == sorted(set(names)) == sorted(["geometry_msgs/Wrench", "geometry_msgs/Vector3",
+                                                          "std_msgs/Header", "builtin_interfaces/Time"])
+    assert "=" * 80 not in msgdefs.definition("builtin_interfaces/msg/Time")[0]
 
 
 def test_schema_for():
     name, enc, data = msgdefs.schema_for("sensor_msgs/msg/JointState")
     assert (name, enc) == ("sensor_msgs/msg/JointState", "ros2msg")
-    assert data.decode().startswith(share_msg("sensor_msgs", "JointState"))
+    assert data.decode() == msgdefs.definition(name)[0]
+    assert "float64[] position" in data.decode()
+
+
+def test_type_of_an_uninstalled_store_is_registered_from_its_msg_files(tmp_path, monkeypatch):
+    """A package rosbags does not know: its .msg files (found through AMENT_PREFIX_PATH) are read,
+    with the types they use, and the store gives the definition and the hash."""
+    msg = tmp_path / "share" / "demo_msgs" / "msg"
+    msg.mkdir(parents=True)
+    (msg / "Pair.msg").write_text("# two readings\nstd_msgs/Header header\nReading[2] readings\n")
+    (msg / "Reading.msg").write_text("uint8 OK=0\nfloat64 value\nuint8 status\n")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
+    text, digest = msgdefs.definition("demo_msgs/msg/Pair")
+    root, deps = split_schema(text)
+    assert "demo_msgs/Reading[2] readings" in root
+    assert {n for n, _ in deps} >= {"demo_msgs/Reading", "std_msgs/Header"}
+    assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", digest)
+    assert digest == msgdefs.hash_of_definition("demo_msgs/msg/Pair", text)
+    assert digest != msgdefs.definition("demo_msgs/msg/Reading")[1]
 
 
 @pytest.mark.parametrize("bad", ["", "Vector3", "geometry_msgs/msg/", "1pkg/msg/X", "a/b/c/d"])
 def test_bad_type_name_is_one_line_error(bad):
     with pytest.raises(msgdefs.MessageDefinitionError) as exc:
-        msgdefs.full_text(bad)
+        msgdefs.definition(bad)
     assert "\n" not in str(exc.value)
     assert repr(bad) in str(exc.value)
 
 
 def test_missing_type_is_one_line_error():
     with pytest.raises(msgdefs.MessageDefinitionError) as exc:
-        msgdefs.full_text("geometry_msgs/msg/NoSuchType")
+        msgdefs.definition("geometry_msgs/msg/NoSuchType")
     assert "NoSuchType" in str(exc.value) and "\n" not in str(exc.value)
-    assert msgdefs.type_hash("geometry_msgs/msg/NoSuchType") == ""
+    with pytest.raises(msgdefs.MessageDefinitionError, match="incomplete"):
+        msgdefs.hash_of_definition("demo_msgs/msg/Lone", "demo_msgs/Missing m\n")
 
 
 def test_get_message_class():

@@ -60,8 +60,8 @@ def test_split_bag_is_merged_in_log_time_order(tmp_path):
 
     parts = []
     for k in range(2):
-        d = tmp_path / f"part{k}"
-        with BagWriter(d, name="split") as w:
+        d = tmp_path / f"part{k}" / "split"
+        with BagWriter(d) as w:
             for i in range(5):
                 m = Vector3Stamped()
                 m.vector.x = float(2 * i + k)

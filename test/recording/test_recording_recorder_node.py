@@ -44,7 +44,7 @@ def test_default_topics_have_installed_types():
     for topic, type_name in DEFAULT_TOPICS.items():
         assert topic.startswith("/")
         msgdefs.get_message_class(type_name)
-        assert msgdefs.type_hash(type_name).startswith("RIHS01_")
+        assert msgdefs.definition(type_name)[1].startswith("RIHS01_")
 
 
 def test_in_process_recorder_with_sim_time(ros_context, tmp_path):
@@ -103,7 +103,7 @@ def test_in_process_recorder_with_sim_time(ros_context, tmp_path):
         # log time = sim time of the recorder's clock when the message arrived
         assert [m.log_time_ns for m in jerk] == clocks
         assert [m.message.header.stamp.sec * 10**9 + m.message.header.stamp.nanosec for m in jerk] == clocks
-        assert all(m.publish_time_ns > 0 for m in jerk)  # DDS source timestamp
+        assert all(m.publish_time_ns == m.log_time_ns for m in jerk)  # rosbags keeps one time per message
         gears = [m.message.position[0] for m in bag.messages(topics=["/dct/gear_command"])]
         assert gears == [1.0, 2.0, 3.0, 4.0]
         assert bag.topics["/dct/gear_command"].type_name == "sensor_msgs/msg/JointState"

@@ -16,10 +16,10 @@ from dct_mount_sim.recording.reindex import reindex
 N = 300
 
 
-def _unfinished_bag(tmp_path, fraction):
+def _unfinished_bag(tmp_path, fraction, chunk_crcs=False):
     """A bag folder as a killed recorder leaves it: the MCAP cut at ``fraction``, no metadata.yaml."""
     folder = tmp_path / "bag"
-    data = jerk_mcap_bytes(folder)
+    data = jerk_mcap_bytes(folder, chunk_crcs=chunk_crcs)
     (folder / "metadata.yaml").unlink()
     (folder / "bag.mcap").write_bytes(data[: int(len(data) * fraction)])
     return folder, data
@@ -50,7 +50,7 @@ def test_reindex_recovers_every_complete_chunk(tmp_path):
 def test_reindex_skips_a_damaged_chunk(tmp_path):
     from mcap.reader import make_reader
 
-    folder, data = _unfinished_bag(tmp_path, 1.0)
+    folder, data = _unfinished_bag(tmp_path, 1.0, chunk_crcs=True)  # CRCs as ros2 bag record writes
     with open(folder / "bag.mcap", "rb") as f:
         offsets = [c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes]
     raw = bytearray(data)

@@ -107,7 +107,8 @@ def test_schema_missing_a_dependency_is_reported(viewer_check, tmp_path):
 
     root_only = msgdefs.msg_text("geometry_msgs/msg/WrenchStamped")  # no Wrench/Header definitions
     with BagWriter(tmp_path / "broken") as bag:
-        bag.add_topic("/mount/total_wrench", "geometry_msgs/msg/WrenchStamped", schema_text=root_only)
+        bag.add_topic("/mount/total_wrench", "geometry_msgs/msg/WrenchStamped", schema_text=root_only,
+                      type_hash=msgdefs.definition("geometry_msgs/msg/WrenchStamped")[1])
         bag.write("/mount/total_wrench", serialize_message(WrenchStamped()), 1)
     rc, report, err = run_check(viewer_check, tmp_path / "broken" / "broken.mcap")
     assert rc == 1
