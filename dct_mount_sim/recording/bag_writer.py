@@ -142,6 +142,7 @@ class BagWriter:
             raise BagError(f"bag {str(self.path)!r}: cannot create ({exc.strerror or exc})") from None
         self._storage = self._bag.storage
         self.mcap_path = Path(self._storage.path)
+        msgdefs.typestore()  # built now (about 1 s), not when the first message arrives
         try:
             self._check_storage()
             # chunk indexes on disk until close: memory stays flat however long the recording

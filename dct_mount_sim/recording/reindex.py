@@ -25,9 +25,8 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.records import Channel, Message, Schema
-
 import yaml
+from mcap.records import Channel, Message, Schema
 
 from ..atomic import write_text_atomic as _write_text_atomic
 from . import mcap_scan
