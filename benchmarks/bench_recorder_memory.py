@@ -8,7 +8,7 @@ its own child process, one after the other in the same run:
 
 * ``spool``: the project's writer as it is (``recording.index_spool``: chunk indexes in a
   temporary file until close);
-* ``list``: the same writer with the ``mcap`` library's in-memory chunk index list.
+* ``list``: the same writer with the in-memory chunk index list of ``rosbags``' MCAP storage.
 
 Printed per variant: ``RssAnon`` (private memory, MiB) at each checkpoint of simulated minutes,
 the growth from the first checkpoint, and the chunk count. Usage::
@@ -40,7 +40,7 @@ def child(variant: str, minutes: list[float], topics: int, bundle_values: int, f
     from dct_mount_sim.ros import cdr
 
     if variant == "list":
-        index_spool.install = lambda writer: index_spool.ChunkIndexSpool()  # leave the library's list
+        index_spool.install = lambda storage: index_spool.ChunkIndexSpool()  # leave the library's list
     msgs = []
     for i in range(topics):
         size = bundle_values if i % 2 == 0 else 3
@@ -59,7 +59,7 @@ def child(variant: str, minutes: list[float], topics: int, bundle_values: int, f
             if tick % flush_ticks == flush_ticks - 1:
                 w.flush()
             if tick in marks:
-                chunks = w._writer._Writer__chunk_indices
+                chunks = w._storage.chunks
                 rows.append({"minutes": tick / 60_000, "rss_anon_mib": rss_anon_mib(), "chunks": len(chunks)})
         w.close()
     print(json.dumps(rows))
