@@ -2,9 +2,11 @@
 
 Modules
 -------
-msgdefs     Complete ``ros2msg`` definitions and RIHS01 type hashes from the installed ``.msg`` files.
+msgdefs     Definitions and RIHS01 type hashes from ``rosbags``' type store; message classes.
 qos         QoS profiles as rosbag2 stores them.
-bag_writer  :class:`BagWriter`: ``DIR/<NAME>_0.mcap`` + ``metadata.yaml`` like ``ros2 bag record -s mcap``.
+bag_writer  :class:`BagWriter`: ``DIR/<DIR>.mcap`` + ``metadata.yaml`` through ``rosbags.rosbag2.Writer``,
+            with flush (crash survival), refused-write handling and flat index memory.
+index_spool Chunk indexes of the file being written, in a temporary file until close.
 bag_reader  :class:`BagReader`: topics, counts, messages in log-time order; truncated files.
 replay      Republish a bag on its topics with ``/clock`` (like ``ros2 bag play --clock``).
 topics      :data:`DEFAULT_TOPICS`: what the recorder node records by default.
