@@ -365,3 +365,14 @@ def test_refused_write_is_one_line_and_closes_quietly(tmp_path):
             xs = [m.message.vector.x for m in r.messages()]
     assert xs == [float(i) for i in range(len(xs))] and 0 < len(xs) <= int(written)
     assert issubclass(BagWriteError, BagError)
+
+
+def test_a_rosbags_storage_without_close_chunk_is_refused_at_open(tmp_path, monkeypatch):
+    """The flush (crash bound) ends chunks through the MCAP storage's close_chunk: without it the
+    writer refuses to start, in one line, and leaves no file behind open."""
+    from rosbags.rosbag2 import storage_mcap
+
+    monkeypatch.delattr(storage_mcap.McapWriter, "close_chunk")
+    with pytest.raises(BagError, match="unsupported rosbags version") as exc:
+        BagWriter(tmp_path / "b", close_at_exit=False)
+    assert "\n" not in str(exc.value)
