@@ -124,7 +124,6 @@ class BagWriter:
                 raise BagExistsError(f"bag {str(self.path)!r}: exists and is not a folder")
             if any(self.path.iterdir()):
                 raise BagExistsError(f"bag {str(self.path)!r}: folder exists and is not empty")
-            self.path.rmdir()  # rosbags creates the folder itself
         self.metadata_path = self.path / "metadata.yaml"
         self._lock = threading.Lock()
         self._topics: dict[str, TopicRecord] = {}
@@ -134,6 +133,8 @@ class BagWriter:
         """One-line reason once a write to the file failed (disk full, file-size limit); later
         writes raise :class:`~.errors.BagWriteError` with it."""
         try:
+            if self.path.exists():
+                self.path.rmdir()  # empty: rosbags creates the folder itself
             self._bag = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.MCAP)
             self._bag.open()
         except WriterError as exc:
@@ -334,11 +335,11 @@ class BagWriter:
         """Finish the MCAP file (summary, footer) and write ``metadata.yaml`` (``rosbags``), then
         force both to the disk.
 
-        Idempotent; safe from ``atexit``. After a refused write (:attr:`write_error`) the file
-        is closed as it is, without ``metadata.yaml`` (its counts would include messages that
-        never reached the disk: ``bag reindex`` rebuilds both from the file), and nothing is
-        raised. A failure while finishing is recorded the same way and raised as
-        :class:`~.errors.BagWriteError`.
+        Idempotent; safe from ``atexit``; never raises for the disk. After a refused write
+        (:attr:`write_error`, also when the disk refuses the summary itself) the file is closed
+        as it is, without ``metadata.yaml`` (its counts would include messages that never
+        reached the disk: ``bag reindex`` rebuilds both from the file); callers report
+        :attr:`write_error`.
         """
         with self._lock:
             if self._closed:
@@ -355,8 +356,6 @@ class BagWriter:
                         return
                     except OSError as exc:
                         self.write_error = self._describe_write_error(exc)
-                        self._abort()
-                        raise BagWriteError(self.write_error) from None
                 self._abort()
             finally:
                 self._index_spool.close()

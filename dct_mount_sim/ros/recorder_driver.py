@@ -240,6 +240,9 @@ def main(args=None) -> int:
         if node is not None:
             try:
                 node.close()
+                if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
+                    print(f"recorder: {node.writer.write_error}", file=sys.stderr)
+                    rc = EXIT_WRITE_FAILED
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()

@@ -364,6 +364,9 @@ def main(args: list[str] | None = None) -> int:
             if node is not None:
                 try:
                     node.close()  # a failure to finish the bag propagates, after the cleanup below
+                    if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
+                        print(f"recorder: {node.writer.write_error}", file=sys.stderr)
+                        rc = EXIT_WRITE_FAILED
                 finally:
                     node.destroy_node()
         finally:

@@ -376,3 +376,28 @@ def test_a_rosbags_storage_without_close_chunk_is_refused_at_open(tmp_path, monk
     with pytest.raises(BagError, match="unsupported rosbags version") as exc:
         BagWriter(tmp_path / "b", close_at_exit=False)
     assert "\n" not in str(exc.value)
+
+
+def test_disk_refusing_the_summary_is_recorded_not_raised(tmp_path):
+    """Nothing flushed, so the first write to the file is at close(): it is refused, close() records
+    the one line in write_error and returns; the file is left for ``bag reindex``."""
+    script = textwrap.dedent(
+        """
+        import resource, sys
+        from geometry_msgs.msg import Vector3Stamped
+        from dct_mount_sim.recording.bag_writer import BagWriter
+        bag = BagWriter(sys.argv[1])
+        for i in range(5000):
+            m = Vector3Stamped(); m.vector.x = float(i)
+            bag.write_message("/vehicle/jerk", m, i)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+        bag.close()
+        print(bag.write_error)
+        """
+    )
+    bag_dir = tmp_path / "b"
+    proc = subprocess.run([sys.executable, "-c", script, str(bag_dir)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    assert "writing failed on the disk mounted at" in proc.stdout and "after 5000 message(s)" in proc.stdout
+    assert not (bag_dir / "metadata.yaml").exists()
+    assert (bag_dir / "b.mcap").stat().st_size <= 20_000
