@@ -84,12 +84,13 @@ gears:
   final_drive_pinion_teeth: {value: [16.0, 19.0], source: "assumption"}
   center_distance_m: {value: 0.075, source: "assumption: input-countershaft centre distance"}
   ring_gear_base_radius_m: {value: 0.08, source: "assumption"}
-  pressure_angle_rad: {value: 0.349066, source: "assumption: 20 deg"}
+  pressure_angle_rad: {value: 0.349066, source: "assumption: 20 deg transverse pressure angle (base radius = pitch radius x cos)"}
   single_tooth_stiffness_n_per_m: {value: 1.0e+8, source: "public sources (docs/model.md, Values from public sources): 1e8-3e8 N/m (ISO 6336); low end keeps the fastest mesh mode explicit-integrable"}
-  contact_ratio: {value: 1.6, source: "assumption: typical spur/helical transverse contact ratio"}
-  helical_overlap_ratio: {value: 1.95, source: "assumption: DCT gears are helical, designed for an overlap ratio near 2 (an integer overlap cancels the mesh-stiffness fluctuation of eq. (9)); 1.95 leaves a residual fluctuation. 1.2 excited a ~100 Hz driveline vibration and clutch chatter at lock (docs/model.md)"}
+  helix_angle_rad: {value: 0.436332, source: "assumption: 25 deg, inside the 20-35 deg of passenger-car transmission gears (Naunheimer et al., Automotive Transmissions, 2nd ed. 2011, gear design); with the face widths it gives the contact and overlap ratios of every pair (docs/model.md, Gears); 0 = the paper's spur gears"}
+  face_width_m: {value: 0.020, source: "assumption: shifting-gear face width of a compact passenger-car DCT (15-25 mm)"}
+  final_drive_face_width_m: {value: 0.025, source: "assumption: final-drive face width, wider than the shifting gears for the higher torque"}
   mesh_harmonics: {value: 3, source: "assumption: Fourier terms kept in eq. (9)"}
-  mesh_damping_ratio: {value: 0.05, source: "assumption"}
+  mesh_damping_ratio: {value: 0.03, source: "public sources: gear-mesh damping ratios 0.03-0.17 (Kasuba and Evans 1981), the low end: on each mesh's mode in the assembled chain (docs/model.md, Gears); 0.05 needs solver steps below 6.5e-6 s (the damped ring gear)"}
 
 mount:
   mass_kg: {value: 253.0, source: "Table A1 m_p"}

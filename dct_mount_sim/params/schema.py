@@ -90,8 +90,9 @@ class GearParams:
     ring_gear_base_radius_m: float
     pressure_angle_rad: float
     single_tooth_stiffness_n_per_m: float
-    contact_ratio: float
-    helical_overlap_ratio: float
+    helix_angle_rad: float
+    face_width_m: float
+    final_drive_face_width_m: float
     mesh_harmonics: int
     mesh_damping_ratio: float
 

@@ -51,15 +51,15 @@ def validate(cfg) -> None:
     if c.mu_static < c.mu_kinetic:
         raise ConfigError("clutch.mu_static: must be >= clutch.mu_kinetic (static above kinetic)")
     g = cfg.gears
-    _positive("gears", g, [f.name for f in dataclasses.fields(g) if f.name != "helical_overlap_ratio"])
-    if g.helical_overlap_ratio < 0:
-        raise ConfigError(f"gears.helical_overlap_ratio: must be >= 0, got {g.helical_overlap_ratio}")
+    _positive("gears", g, [f.name for f in dataclasses.fields(g) if f.name not in ("helix_angle_rad", "mesh_harmonics")])
+    if not 0.0 <= g.helix_angle_rad < 0.785398:
+        raise ConfigError(f"gears.helix_angle_rad: must be in [0, 0.785398) (0 = spur gears), got {g.helix_angle_rad}")
+    if g.mesh_harmonics < 0:
+        raise ConfigError(f"gears.mesh_harmonics: must be >= 0 (0 = constant mean stiffness), got {g.mesh_harmonics}")
     if len(g.ratios) != 7 or len(g.pinion_teeth) != 7:
         raise ConfigError("gears.ratios: 7 forward gears expected (and 7 pinion_teeth)")
     if len(g.final_drive_pinion_teeth) != 2:
         raise ConfigError("gears.final_drive_pinion_teeth: two entries expected")
-    if not 1.0 < g.contact_ratio < 2.0:
-        raise ConfigError(f"gears.contact_ratio: must be between 1 and 2, got {g.contact_ratio}")
     e = cfg.engine
     _positive("engine", e, ["idle_speed_rpm", "reciprocating_mass_kg", "crank_radius_m"])
     if not 0 < e.rod_ratio < 0.5:

@@ -42,7 +42,7 @@ from numba import njit
 from ..params import Config
 from .clutch import friction_radius, slip_torque, static_capacity
 from .dmf import dmf_spring_torque
-from .gears import G_ENGAGED, G_R1, G_R2, build_gear_table, mesh_force
+from .gears import G_A0, G_C, G_ENGAGED, G_KMEAN, G_R1, G_R2, build_gear_table, gear_slot, mesh_force
 
 N_ROTORS = 15
 ROTOR_NAMES = (
@@ -109,8 +109,108 @@ class DrivelineData:
         self.dp[D_MU_K] = c.mu_kinetic
         self.dp[D_STRIBECK] = c.stribeck_speed_rad_per_s
         self.dp[D_LOCK_TOL] = c.lock_slip_tolerance_rad_per_s
-        self.gear_table, self.fd_table = build_gear_table(cfg, self.inertia)
+        self.gear_table, self.fd_table = build_gear_table(cfg)
+        self.vehicle_inertia = cfg.vehicle.wheel_inertia_kg_m2 + cfg.vehicle.body_mass_kg * cfg.vehicle.wheel_radius_m**2
+        self.mesh_mode_hz = mesh_mode_damping(self, cfg.gears.mesh_damping_ratio)
         self.sign = ROTOR_SIGN.copy()
+
+
+# --- linearised chain: mesh modes and mesh damping ------------------------------------------------
+
+# the launch configuration the mesh modes are computed in: odd path in gear 1, even path in gear 2
+MODE_GEARS = (1, 2)
+MESH_MODE_SHARE = 1.0 / 3.0
+"""A mesh's mode is the lowest mode of the chain holding at least this share of its strain
+energy in that mesh (:func:`mesh_mode_damping`)."""
+
+
+def chain_matrices(dd: DrivelineData, slot1: int, slot2: int, peak: bool = False, lock=(False, False)):
+    """Linearised torsional chain on a rigid mount: inertias (16,) (the 15 rotors and the vehicle
+    at the wheel, rigid tyre), stiffness and damping matrices (16, 16) and the elements as
+    ``(name, i, j, k, c, r_i, r_j)`` (deflection ``r_i theta_i - r_j theta_j``).
+
+    Gear meshes of slots ``slot1`` (odd path) and ``slot2`` (even path) and both final drives at
+    their mean stiffness (``peak``: mean plus the sum of the harmonic amplitudes); DMF first stage
+    (``peak``: the stiffest stage); locked clutches (``lock``) as a stiff link drum-disc.
+    """
+    n = N_ROTORS + 1
+    inertia = np.append(dd.inertia, dd.vehicle_inertia)
+    names = ("k1", "k3", "k4", "k6", "k5", "k7", "k8", "k9")
+    el = [(nm, int(i), int(j), k, c, 1.0, 1.0) for nm, (i, j, k, c) in zip(names, dd.springs, strict=True)]
+    el.append(("dmf", 1, 2, float(np.max(dd.stage_stiffness) if peak else dd.stage_stiffness[0]), dd.dp[D_DMF_C],
+               1.0, 1.0))
+    rows = (("gear mesh 1", PINION1, COUNTER1, dd.gear_table[0, slot1]),
+            ("gear mesh 2", PINION2, COUNTER2, dd.gear_table[1, slot2]),
+            ("final drive 1", FDP1, RING, dd.fd_table[0]), ("final drive 2", FDP2, RING, dd.fd_table[1]))
+    for nm, i, j, row in rows:
+        if row[G_ENGAGED]:
+            k = row[G_KMEAN] + (float(np.sum(np.abs(row[G_A0:]))) if peak else 0.0)
+            el.append((nm, i, j, k, row[G_C], row[G_R1], row[G_R2]))
+    el.append(("k10", HUB, N_ROTORS, dd.dp[D_K10], dd.dp[D_C10], 1.0, 1.0))
+    for c in range(2):
+        if lock[c]:
+            el.append((f"clutch {c + 1}", DRUM, DISC[c], 1e3 * float(np.max(dd.springs[:, 2])), 0.0, 1.0, 1.0))
+    kk = np.zeros((n, n))
+    cc = np.zeros((n, n))
+    for _, i, j, k, c, ri, rj in el:
+        for mat, v in ((kk, k), (cc, c)):
+            mat[i, i] += v * ri * ri
+            mat[j, j] += v * rj * rj
+            mat[i, j] -= v * ri * rj
+            mat[j, i] -= v * ri * rj
+    return inertia, kk, cc, el
+
+
+def chain_modes(dd: DrivelineData, slot1: int, slot2: int, lock=(False, False)):
+    """Undamped modes of :func:`chain_matrices` (mean stiffness): frequencies [Hz] (ascending,
+    rigid-body modes left out) and, per mode, the share of the strain energy in each element
+    (dict name -> share)."""
+    inertia, kk, _, el = chain_matrices(dd, slot1, slot2, lock=lock)
+    ms = 1.0 / np.sqrt(inertia)
+    w2, u = np.linalg.eigh(kk * ms[:, None] * ms[None, :])
+    freqs, shares = [], []
+    for m in range(len(w2)):
+        if w2[m] <= 1e-6 * w2[-1] or w2[m] < 1.0:
+            continue
+        phi = u[:, m] * ms
+        se = {nm: 0.5 * k * (ri * phi[i] - rj * phi[j]) ** 2 for nm, i, j, k, _, ri, rj in el}
+        tot = sum(se.values())
+        freqs.append(math.sqrt(w2[m]) / (2.0 * math.pi))
+        shares.append({nm: v / tot for nm, v in se.items()})
+    return freqs, shares
+
+
+def mesh_mode_damping(dd: DrivelineData, zeta: float):
+    """Set the mesh damping (column ``G_C`` of ``dd.gear_table`` and ``dd.fd_table``) from a
+    damping ratio ``zeta`` on each mesh's mode in the assembled chain: ``c = 2 zeta k_mean / w_m``,
+    ``w_m`` the lowest natural frequency of the chain (clutches open, launch gears
+    :data:`MODE_GEARS`, the pair itself in place of its path's launch gear) whose mode holds at
+    least :data:`MESH_MODE_SHARE` of its strain energy in that mesh (the mode's own modal mass
+    on the line of action is ``k / w_m^2``, so ``c = 2 zeta sqrt(k m)``). Every higher mode
+    dominated by the mesh gets at least ``zeta``.
+
+    Returns the mesh-mode frequencies [Hz]: dict ``(path, slot)`` -> Hz (slot -1: final drive).
+    """
+    if zeta == 0.0:
+        return {}
+    launch = (gear_slot(0, MODE_GEARS[0]), gear_slot(1, MODE_GEARS[1]))
+    todo = [((p, s), (s if p == 0 else launch[0], s if p == 1 else launch[1]), f"gear mesh {p + 1}")
+            for p in (0, 1) for s in range(dd.gear_table.shape[1]) if dd.gear_table[p, s, G_ENGAGED]]
+    todo += [((p, -1), launch, f"final drive {p + 1}") for p in (0, 1)]
+    cache = {}
+    out = {}
+    for key, slots, name in todo:
+        if slots not in cache:
+            cache[slots] = chain_modes(dd, *slots)
+        freqs, shares = cache[slots]
+        f = next((f for f, sh in zip(freqs, shares, strict=True) if sh.get(name, 0.0) >= MESH_MODE_SHARE), None)
+        if f is None:  # no mode dominated by the mesh: the one with its largest share
+            f = freqs[int(np.argmax([sh.get(name, 0.0) for sh in shares]))]
+        out[key] = f
+    for (p, s), f in out.items():
+        row = dd.gear_table[p, s] if s >= 0 else dd.fd_table[p]
+        row[G_C] = 2.0 * zeta * row[G_KMEAN] / (2.0 * math.pi * f)
+    return out
 
 
 # --- hot-path cores -------------------------------------------------------------------------
@@ -329,3 +429,49 @@ def apply_gear_change(th, om, path, old_slot, new_slot, gear_table):
     om[g] = new[G_R2] * om[d] / new[G_R1]
     th[c] = th[g] + twist
     om[c] = om[g] + rel_w
+
+
+def _rk4_ray_limit(direction: complex) -> float:
+    """Largest ``r`` with ``|R(r d)| <= 1`` for RK4's amplification ``R(z) = 1 + z + z^2/2 + z^3/6
+    + z^4/24`` along the ray ``d`` (``|d| = 1``, ``Re d <= 0``), by bisection."""
+    def amp(r):
+        z = r * direction
+        return abs(1.0 + z + z * z / 2.0 + z ** 3 / 6.0 + z ** 4 / 24.0)
+
+    lo, hi = 0.0, 3.0
+    if amp(hi) <= 1.0:
+        return hi
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if amp(mid) <= 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def damped_rk4_step_limit(dd: DrivelineData, margin: float) -> tuple[float, float]:
+    """Largest stable RK4 step [s] of the damped linearised chain (:func:`chain_matrices` at
+    peak mesh stiffness, stiffest DMF stage, clutches open, every pair of engaged gears) with
+    ``h |lambda|`` kept below ``margin`` times RK4's limit on each eigenvalue's ray, and the
+    eigenvalue magnitude [rad/s] that sets it."""
+    best, lam_max = math.inf, 0.0
+    odd = [s for s in range(dd.gear_table.shape[1]) if dd.gear_table[0, s, G_ENGAGED]]
+    even = [s for s in range(dd.gear_table.shape[1]) if dd.gear_table[1, s, G_ENGAGED]]
+    for s1 in odd:
+        for s2 in even:
+            inertia, kk, cc, _ = chain_matrices(dd, s1, s2, peak=True)
+            n = len(inertia)
+            a = np.zeros((2 * n, 2 * n))
+            a[:n, n:] = np.eye(n)
+            a[n:, :n] = -kk / inertia[:, None]
+            a[n:, n:] = -cc / inertia[:, None]
+            for lam in np.linalg.eigvals(a):
+                mag = abs(lam)
+                if mag < 1.0:
+                    continue
+                d = complex(min(lam.real, 0.0), lam.imag) / mag
+                h = margin * _rk4_ray_limit(d) / mag
+                if h < best:
+                    best, lam_max = h, mag
+    return best, lam_max

@@ -1,18 +1,33 @@
 """Gear pairs: geometry and time-varying mesh stiffness, eqs. (7)-(9) and (40)-(43).
 
-Mesh stiffness alternates between single-tooth (``k_s``) and double-tooth (``2 k_s``)
-contact; within one mesh period the double-contact share is ``eps - 1`` (contact ratio
-``1 < eps < 2``). Its Fourier series (eq. (9)) is
+Spur form (eq. (9), Fig. 2b). Mesh stiffness alternates between single-tooth (``k_s``) and
+double-tooth (``2 k_s``) contact; within one mesh period the double-contact share is
+``eps_a - 1`` (transverse contact ratio ``1 < eps_a < 2``). Its Fourier series is
 
-``k(theta_1) = k_s eps + sum_l a_l cos(l (Z_1 theta_1 + gamma))``,
-``a_l = 2 k_s sin(l pi (eps - 1)) / (l pi)``, ``gamma = -pi (eps - 1)``,
+``k(theta_1) = k_s eps_a + sum_l a_l cos(l (Z_1 theta_1 + gamma))``,
+``a_l = 2 k_s sin(l pi (eps_a - 1)) / (l pi)``, ``gamma = -pi (eps_a - 1)``,
 
-so the mean is ``k_s eps`` and the period in the driving-gear angle is ``2 pi / Z_1``.
+so the mean is ``k_s eps_a`` and the period in the driving-gear angle is ``2 pi / Z_1``.
+
+Helical form. Along the face width the contact lines of a helical pair are shifted by
+``eps_b`` base pitches in all (overlap ratio); slicing the face into thin spur gears and summing
+their stiffness (the total contact-line length) averages the spur waveform over ``eps_b`` mesh
+periods, which multiplies harmonic ``l`` by ``sinc(l eps_b) = sin(pi l eps_b) / (pi l eps_b)``
+and leaves the mean unchanged. ``eps_b = 0`` (helix angle 0) is the spur form.
+
+Both contact ratios come from each pair's geometry (:func:`contact_ratios`): pitch radii from
+the centre distance and the ratio, transverse module from the pinion's tooth count, standard
+addendum (one normal module, no profile shift) and the transverse pressure angle
+``gears.pressure_angle_rad``:
+
+``eps_a = (sqrt(ra1^2 - rb1^2) + sqrt(ra2^2 - rb2^2) - a sin(alpha_t)) / (pi m_t cos(alpha_t))``,
+``eps_b = b sin(beta) / (pi m_n)``, ``m_n = m_t cos(beta)`` (ISO 21771 / ISO 6336-1).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -23,13 +38,27 @@ from ..params.schema import EVEN_GEARS, ODD_GEARS
 G_R1, G_R2, G_Z, G_KMEAN, G_C, G_ENGAGED, G_GAMMA, G_A0 = 0, 1, 2, 3, 4, 5, 6, 7
 
 
+def contact_ratios(r1: float, r2: float, z1: float, alpha_t: float, helix_angle: float, face_width: float):
+    """Transverse contact ratio ``eps_a`` and overlap ratio ``eps_b`` of a pair with pitch radii
+    ``r1``, ``r2`` [m] (pinion ``z1`` teeth), transverse pressure angle ``alpha_t`` and helix
+    angle [rad], face width [m]; standard addendum of one normal module, no profile shift."""
+    m_t = 2.0 * r1 / z1
+    m_n = m_t * math.cos(helix_angle)
+    rb1, rb2 = r1 * math.cos(alpha_t), r2 * math.cos(alpha_t)
+    ra1, ra2 = r1 + m_n, r2 + m_n
+    path = math.sqrt(ra1 * ra1 - rb1 * rb1) + math.sqrt(ra2 * ra2 - rb2 * rb2) - (r1 + r2) * math.sin(alpha_t)
+    eps_a = path / (math.pi * m_t * math.cos(alpha_t))
+    eps_b = face_width * math.sin(helix_angle) / (math.pi * m_n)
+    return eps_a, eps_b
+
+
 def mesh_fourier(single_tooth_stiffness: float, contact_ratio: float, n_harmonics: int,
                  overlap_ratio: float = 0.0):
     """Mean, Fourier coefficients (n,) and phase of the mesh stiffness [N/m].
 
-    ``overlap_ratio`` (helical overlap ratio ``eps_beta``) averages the spur waveform over
-    ``eps_beta`` mesh periods along the face width, multiplying harmonic ``l`` by
-    ``sinc(l eps_beta)``; 0 gives the spur-gear waveform of eq. (9).
+    ``contact_ratio`` is the transverse contact ratio ``eps_a``; ``overlap_ratio`` (helical
+    overlap ratio ``eps_b``) multiplies harmonic ``l`` by ``sinc(l eps_b)``; 0 gives the
+    spur-gear waveform of eq. (9).
     """
     d = contact_ratio - 1.0
     ks = single_tooth_stiffness
@@ -83,14 +112,52 @@ def gear_slot(path: int, gear: int) -> int:
     return table.index(gear)
 
 
-def build_gear_table(cfg, inertia):
-    """Per-path, per-slot mesh data of the shifting gears and of the two final drives.
+@dataclass(frozen=True)
+class PairGeometry:
+    """One gear pair: name, table location (``path``, ``slot``; slot -1 for a final drive),
+    base radii [m] (``r2`` negative for reverse), pinion teeth, contact and overlap ratio."""
 
-    Parameters
-    ----------
-    cfg : Config
-    inertia : ndarray (15,)
-        Rotor inertias (for the mesh damping's equivalent mass).
+    name: str
+    path: int
+    slot: int
+    r1: float
+    r2: float
+    z1: float
+    eps_alpha: float
+    eps_beta: float
+
+
+def pair_geometries(cfg) -> list[PairGeometry]:
+    """Every gear pair of ``cfg.gears``: the shifting gears (1-7, reverse) and both final drives."""
+    g = cfg.gears
+    alpha = g.pressure_angle_rad
+    cosa = math.cos(alpha)
+    out = []
+    for path, gears in ((0, ODD_GEARS), (1, EVEN_GEARS)):
+        for slot, gear in enumerate(gears):
+            if gear == 0:
+                continue
+            if gear == -1:
+                ratio, z, sign, name = g.reverse_ratio, g.reverse_pinion_teeth, -1.0, "reverse"
+            else:
+                ratio, z, sign, name = g.ratios[gear - 1], g.pinion_teeth[gear - 1], 1.0, f"gear {gear}"
+            a = g.center_distance_m
+            rp1, rp2 = a / (1.0 + ratio), a * ratio / (1.0 + ratio)
+            ea, eb = contact_ratios(rp1, rp2, z, alpha, g.helix_angle_rad, g.face_width_m)
+            out.append(PairGeometry(name, path, slot, rp1 * cosa, sign * rp2 * cosa, z, ea, eb))
+    ring_p = g.ring_gear_base_radius_m / cosa
+    for path, ratio in enumerate((g.final_drive1_ratio, g.final_drive2_ratio)):
+        z = g.final_drive_pinion_teeth[path]
+        ea, eb = contact_ratios(ring_p / ratio, ring_p, z, alpha, g.helix_angle_rad, g.final_drive_face_width_m)
+        out.append(PairGeometry(f"final drive {path + 1}", path, -1, g.ring_gear_base_radius_m / ratio,
+                                g.ring_gear_base_radius_m, z, ea, eb))
+    return out
+
+
+def build_gear_table(cfg):
+    """Per-path, per-slot mesh data of the shifting gears and of the two final drives, without
+    the mesh damping (column ``G_C`` is 0; :func:`dct_mount_sim.physics.driveline.mesh_mode_damping`
+    sets it from the assembled chain).
 
     Returns
     -------
@@ -101,38 +168,21 @@ def build_gear_table(cfg, inertia):
         The same for final drive 1 (pinion 1 -> ring) and 2 (pinion 2 -> ring).
     """
     g = cfg.gears
-    kmean, coeffs, gamma = mesh_fourier(g.single_tooth_stiffness_n_per_m, g.contact_ratio, g.mesh_harmonics,
-                                        g.helical_overlap_ratio)
     L = g.mesh_harmonics
-    cosa = math.cos(g.pressure_angle_rad)
-    zeta = g.mesh_damping_ratio
     table = np.zeros((2, 5, G_A0 + L))
-    pinion_idx = (5, 9)
-    counter_idx = (6, 10)
-
-    def row(r1, r2, z, i1, i2):
-        me = 1.0 / (r1 * r1 / i1 + r2 * r2 / i2)
-        c = 2.0 * zeta * math.sqrt(kmean * me)
-        out = np.zeros(G_A0 + L)
-        out[G_R1], out[G_R2], out[G_Z], out[G_KMEAN], out[G_C], out[G_ENGAGED] = r1, r2, z, kmean, c, 1.0
-        out[G_GAMMA] = gamma
-        out[G_A0:] = coeffs
-        return out
-
-    for path, gears in ((0, ODD_GEARS), (1, EVEN_GEARS)):
-        for slot, gear in enumerate(gears):
-            if gear == 0:
-                continue
-            if gear == -1:
-                ratio, z, sign = g.reverse_ratio, g.reverse_pinion_teeth, -1.0
-            else:
-                ratio, z, sign = g.ratios[gear - 1], g.pinion_teeth[gear - 1], 1.0
-            a = g.center_distance_m
-            r1 = a / (1.0 + ratio) * cosa
-            r2 = a * ratio / (1.0 + ratio) * cosa
-            table[path, slot] = row(r1, sign * r2, z, inertia[pinion_idx[path]], inertia[counter_idx[path]])
     fd = np.zeros((2, G_A0 + L))
-    ring = g.ring_gear_base_radius_m
-    for path, (ratio, pin) in enumerate(((g.final_drive1_ratio, 7), (g.final_drive2_ratio, 11))):
-        fd[path] = row(ring / ratio, ring, g.final_drive_pinion_teeth[path], inertia[pin], inertia[12])
+    for p in pair_geometries(cfg):
+        kmean, coeffs, gamma = mesh_fourier(g.single_tooth_stiffness_n_per_m, p.eps_alpha, L, p.eps_beta)
+        row = table[p.path, p.slot] if p.slot >= 0 else fd[p.path]
+        row[G_R1], row[G_R2], row[G_Z], row[G_KMEAN], row[G_ENGAGED] = p.r1, p.r2, p.z1, kmean, 1.0
+        row[G_GAMMA] = gamma
+        row[G_A0:] = coeffs
     return table, fd
+
+
+def stiffness_ripple(row, n: int = 2000) -> float:
+    """Peak-to-peak over mean of the mesh stiffness of a gear-table row over one mesh period."""
+    z = row[G_Z]
+    th = np.linspace(0.0, 2.0 * math.pi / z, n, endpoint=False)
+    k = np.array([mesh_stiffness(t, z, row[G_KMEAN], row[G_GAMMA], row[G_A0:]) for t in th])
+    return float((k.max() - k.min()) / row[G_KMEAN])

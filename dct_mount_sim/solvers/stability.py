@@ -5,8 +5,11 @@ depends on the model is checked here, with the same one-line :class:`ConfigError
 
 - the powertrain's inertia tensor and the mounts' stiffness matrix are positive definite (the
   mounts hold the powertrain in all six directions);
-- ``solver.step_s`` and ``cosim.substep_s`` are below the explicit RK4 limit of the fastest
-  driveline mode and divide ``cosim.h_comm_s`` into whole steps;
+- every gear pair's transverse contact ratio lies between 1 and 2 (the single/double contact
+  form of eq. (9));
+- ``solver.step_s`` and ``cosim.substep_s`` are below the explicit RK4 limit of the linearised
+  driveline, its fastest mode and its damped eigenvalues (the mesh damping on the light ring
+  gear gives a fast real pole), and divide ``cosim.h_comm_s`` into whole steps;
 - ``cosim.waveform_samples - 1`` divides the co-simulation sub-steps of a communication step.
 
 :func:`load_run_config` (``params.load_config`` plus :func:`check_model`) is what the command
@@ -20,6 +23,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import Config, load_config
+from ..physics.driveline import damped_rk4_step_limit
+from ..physics.gears import pair_geometries
 from ..physics.mounts import assemble, mass_matrix
 from ..plant import Plant
 
@@ -37,9 +42,14 @@ def check_model(cfg: Config) -> None:
     if np.min(np.linalg.eigvalsh(assemble(cfg).stiffness)) <= 0:
         raise ConfigError("mount.*.position_m: the mounts do not hold the powertrain in all six directions "
                           "(stiffness matrix not positive definite: mounts coincident or in one line)")
+    for pair in pair_geometries(cfg):
+        if not 1.0 < pair.eps_alpha < 2.0:
+            raise ConfigError(f"gears.pinion_teeth: {pair.name} has a transverse contact ratio of {pair.eps_alpha:.3f} "
+                              "from its geometry; eq. (9) needs 1 < eps_alpha < 2")
     s, co = cfg.solver, cfg.cosim
-    w_max = Plant(cfg).highest_frequency_rad_s()
-    limit = RK4_STEP_LIMIT / w_max
+    plant = Plant(cfg)
+    w_max = plant.highest_frequency_rad_s()
+    limit = min(RK4_STEP_LIMIT / w_max, damped_rk4_step_limit(plant.driveline, RK4_STEP_LIMIT / 2.0 ** 1.5)[0])
     for key, step in (("solver.step_s", s.step_s), ("cosim.substep_s", co.substep_s)):
         if step > limit:
             raise ConfigError(f"{key}: {step:g} s is larger than stable for RK4 (limit {limit:.3g} s, "

@@ -1,7 +1,7 @@
 """Energy balance of the torsional chain, integrated with the real co-simulation kernel.
 
 With every damper off, no engine torque (a zero torque waveform), the wheel held still and a
-constant mesh stiffness (``helical_overlap_ratio = 1`` removes every harmonic of eq. (9)),
+constant mesh stiffness (``mesh_harmonics = 0`` keeps the mean of eq. (9) only),
 the chain is a conservative system: kinetic energy plus the energy of the shaft springs, the
 DMF spring (:func:`dct_mount_sim.physics.dmf.dmf_spring_energy`), the meshes and the half
 shaft stays constant. Open clutches carry no torque (zero normal force); a locked clutch is a
@@ -64,7 +64,7 @@ SUB = 2000  # steps per window (one sample of the energy per millisecond)
 
 
 def _config(damped: bool):
-    ov = ["gears.helical_overlap_ratio=1.0", f"cosim.substep_s={H}", f"cosim.waveform_samples={N_W}"]
+    ov = ["gears.mesh_harmonics=0", f"cosim.substep_s={H}", f"cosim.waveform_samples={N_W}"]
     if not damped:
         # mesh_damping_ratio must be > 0 (params.validate): 1e-300 is zero for every purpose
         ov += ["driveline.shaft_damping_ratio=0", "driveline.dmf_damping_n_m_s_per_rad=0",

@@ -24,7 +24,7 @@ CRANK_GROUP = [0, 1, 2, 3]  # crank, DMF primary, DMF secondary, clutch drum: no
 
 @pytest.fixture(scope="module")
 def plant():
-    return Plant(load_config("start", ["gears.helical_overlap_ratio=1.0"]))
+    return Plant(load_config("start", ["gears.mesh_harmonics=0"]))
 
 
 def _free_chain(plant, omega0):
