@@ -350,9 +350,12 @@ def clutch_torques(om, tau, fn1, fn2, mode, inertia, dp):
 def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
     """Lock / unlock the clutches after a step (hybrid transitions). Modifies ``mode``, ``om``.
 
-    * slipping -> locked when the slip crossed zero (or is below tolerance) and the torque
-      needed to stay locked is within the static capacity; drum and disc speeds are merged
-      conserving angular momentum.
+    * slipping -> locked when the slip crossed zero (changed sign since the last step, or came
+      from outside the lock tolerance to within it) and the torque needed to stay locked is
+      within the static capacity; drum and disc speeds are merged conserving angular momentum.
+      A clutch that has just broken away starts from zero slip: it does not relock until its
+      slip has changed sign or left the tolerance band and come back (no lock at the same zero
+      it broke away from).
     * locked -> slipping when the needed torque exceeds the static capacity; the friction
       direction is that of the needed torque, so the transmitted torque is continuous.
 
@@ -369,7 +372,8 @@ def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, spr
         cap = static_capacity(fns[c], dp[D_CL_N], dp[D_CL_R], dp[D_MU_S])
         slip = om[3] - om[disc]
         was_locked = mode[lk] > 0.5
-        crossed = slip * mode[ps] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]
+        prev = mode[ps]
+        crossed = slip * prev < 0.0 or abs(slip) < dp[D_LOCK_TOL] <= abs(prev)
         if was_locked or (cap > 0.0 and crossed):
             # locked: may it stay so?  slipping with the slip crossing zero: may it lock?
             mode[lk] = 1.0
