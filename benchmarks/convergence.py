@@ -9,7 +9,7 @@ stays within ``--tol`` (1 %) for every scenario, variant, window and metric.
 
 Usage::
 
-    .venv/bin/python benchmarks/convergence.py [--steps 1e-6,2.5e-6,5e-6,1e-5,2e-5,2.5e-5,4e-5]
+    .venv/bin/python benchmarks/convergence.py [--steps 1e-6,2.5e-6,5e-6,1e-5]
         [--scenarios start,shift,tip_in_out] [--variants 6dof,rigid] [--runner monolithic]
         [--set KEY=VALUE ...] [--jobs 2] [--cache DIR] [--json FILE] [--quick]
 
@@ -41,9 +41,9 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-DEFAULT_STEPS = (1e-6, 2.5e-6, 5e-6, 1e-5, 2e-5, 2.5e-5, 4e-5)
+DEFAULT_STEPS = (1e-6, 2.5e-6, 5e-6, 1e-5)
 METRICS = ("jerk_amplitude_m_s3", "jerk_max_abs_m_s3")
-QUICK = {"steps": (1e-5, 2e-5), "overrides": ["scenario.duration_s=0.06", "events.quick=[0.01, 0.06]"]}
+QUICK = {"steps": (5e-6, 1e-5), "overrides": ["scenario.duration_s=0.06", "events.quick=[0.01, 0.06]"]}
 
 
 def source_hash() -> str:

@@ -81,9 +81,11 @@ def cmd_simulate(args) -> int:
 def cmd_modes(args) -> int:
     import json
 
+    from .physics.driveline import mesh_ripple_table
     from .physics.mounts import DOF_NAMES, layout_checks, modal_analysis, mount_axes
 
     cfg = load_from_args(args, scenario="start")
+    meshes = mesh_ripple_table(cfg)
     m = modal_analysis(cfg)
     checks = layout_checks(cfg, m)
     doc = {
@@ -94,6 +96,7 @@ def cmd_modes(args) -> int:
         "mounts": mount_axes(cfg),
         "checks": checks,
         "checks_pass": all(c["pass"] for c in checks),
+        "gear_meshes": meshes,
     }
     if args.json:
         from .results import write_json_atomic
@@ -112,6 +115,11 @@ def cmd_modes(args) -> int:
         print(f"mount {name:>5} at [{p[0]:+.3f} {p[1]:+.3f} {p[2]:+.3f}] m, axes {axes}")
     for c in checks:
         print(f"check {'pass' if c['pass'] else 'FAIL'}  {c['name']}: {c['value']:.3f} ({c['limit']})")
+    print("gear mesh       teeth  eps_alpha  eps_beta  mean k [N/m]  ripple p-p  mesh mode [Hz]  c [N s/m]")
+    for g in meshes:
+        print(f"{g['pair']:<14}  {g['pinion_teeth']:5.0f}  {g['contact_ratio']:9.3f}  {g['overlap_ratio']:8.3f}  "
+              f"{g['mean_stiffness_n_per_m']:12.4g}  {g['ripple_percent']:9.1f}%  {g['mesh_mode_hz']:14.1f}  "
+              f"{g['damping_n_s_per_m']:9.0f}")
     if args.json is None and args.print_json:
         print(json.dumps(doc, indent=2))
     return EXIT_OK

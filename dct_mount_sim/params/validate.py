@@ -51,7 +51,8 @@ def validate(cfg) -> None:
     if c.mu_static < c.mu_kinetic:
         raise ConfigError("clutch.mu_static: must be >= clutch.mu_kinetic (static above kinetic)")
     g = cfg.gears
-    _positive("gears", g, [f.name for f in dataclasses.fields(g) if f.name not in ("helix_angle_rad", "mesh_harmonics")])
+    _positive("gears", g, [f.name for f in dataclasses.fields(g)
+                           if f.name not in ("helix_angle_rad", "mesh_harmonics")])
     if not 0.0 <= g.helix_angle_rad < 0.785398:
         raise ConfigError(f"gears.helix_angle_rad: must be in [0, 0.785398) (0 = spur gears), got {g.helix_angle_rad}")
     if g.mesh_harmonics < 0:

@@ -110,7 +110,8 @@ class DrivelineData:
         self.dp[D_STRIBECK] = c.stribeck_speed_rad_per_s
         self.dp[D_LOCK_TOL] = c.lock_slip_tolerance_rad_per_s
         self.gear_table, self.fd_table = build_gear_table(cfg)
-        self.vehicle_inertia = cfg.vehicle.wheel_inertia_kg_m2 + cfg.vehicle.body_mass_kg * cfg.vehicle.wheel_radius_m**2
+        v = cfg.vehicle
+        self.vehicle_inertia = v.wheel_inertia_kg_m2 + v.body_mass_kg * v.wheel_radius_m**2  # rigid tyre, at the wheel
         self.mesh_mode_hz = mesh_mode_damping(self, cfg.gears.mesh_damping_ratio)
         self.sign = ROTOR_SIGN.copy()
 
@@ -479,3 +480,21 @@ def damped_rk4_step_limit(dd: DrivelineData, margin: float) -> tuple[float, floa
                 if h < best:
                     best, lam_max = h, mag
     return best, lam_max
+
+
+def mesh_ripple_table(cfg: Config) -> list[dict]:
+    """Per gear pair (gears 1-7, reverse, both final drives): pinion teeth, transverse contact and
+    overlap ratio from the geometry, mean mesh stiffness [N/m], peak-to-peak stiffness ripple
+    over the mean [%], the mesh mode's frequency [Hz] and the mesh damping [N s/m]."""
+    from .gears import pair_geometries, stiffness_ripple
+
+    dd = DrivelineData(cfg)
+    rows = []
+    for p in pair_geometries(cfg):
+        row = dd.gear_table[p.path, p.slot] if p.slot >= 0 else dd.fd_table[p.path]
+        rows.append({"pair": p.name, "pinion_teeth": float(p.z1), "contact_ratio": p.eps_alpha,
+                     "overlap_ratio": p.eps_beta, "mean_stiffness_n_per_m": float(row[G_KMEAN]),
+                     "ripple_percent": 100.0 * stiffness_ripple(row),
+                     "mesh_mode_hz": float(dd.mesh_mode_hz.get((p.path, p.slot), float("nan"))),
+                     "damping_n_s_per_m": float(row[G_C])})
+    return rows

@@ -208,7 +208,11 @@ def _track_slip(x, mode, dp):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
-    """The full hybrid update (:func:`~dct_mount_sim.physics.driveline.update_clutch_modes_mt`) at the state ``x``."""
+    """The full hybrid update (:func:`~dct_mount_sim.physics.driveline.update_clutch_modes_mt`) at the state ``x``.
+
+    numba caches this file's functions by this file's stamp only: after a change of the inlined
+    physics (``physics/driveline.py``, ``physics/gears.py``), clear the cache (``*.nbi``/``*.nbc``
+    in ``__pycache__``) or change this file."""
     update_clutch_modes_mt(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia,
                            mt, tau)
 
