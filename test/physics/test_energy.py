@@ -87,7 +87,7 @@ def energy(x, dd: DrivelineData, slots) -> float:
         e += 0.5 * k * (th[int(i)] - th[int(j)]) ** 2
     e += dmf_spring_energy(th[1] - th[2], dd.stage_angles, dd.stage_stiffness)
     for row, (i, j) in zip(_mesh_rows(dd, slots), MESH_PAIRS, strict=True):
-        assert np.max(np.abs(row[G_A0:])) < 1e-12 * row[G_KMEAN]  # constant mesh stiffness
+        assert row.shape[0] == G_A0  # constant mesh stiffness: no Fourier terms (mesh_harmonics = 0)
         e += 0.5 * row[G_KMEAN] * (row[G_R1] * th[i] - row[G_R2] * th[j]) ** 2
     e += 0.5 * dd.dp[D_K10] * th[14] ** 2
     return e
