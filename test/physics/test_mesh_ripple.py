@@ -18,7 +18,7 @@ DOC = Path(__file__).resolve().parents[2] / "docs" / "model.md"
 
 @pytest.fixture(scope="module")
 def table():
-    return mesh_ripple_table(load_config("start"))
+    return mesh_ripple_table(load_config("start", ["gears.mesh_harmonics=3"]))
 
 
 def test_contact_ratios_of_a_textbook_pair():
@@ -38,7 +38,7 @@ def test_helical_ripple_per_pair_is_substantial(table):
 
 
 def test_spur_form_gives_the_papers_ripple():
-    for row in mesh_ripple_table(load_config("start", ["gears.helix_angle_rad=0"])):
+    for row in mesh_ripple_table(load_config("start", ["gears.helix_angle_rad=0", "gears.mesh_harmonics=3"])):
         assert row["overlap_ratio"] == 0.0
         assert 70.0 < row["ripple_percent"] < 80.0, row
 
