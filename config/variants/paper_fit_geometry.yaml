@@ -73,6 +73,7 @@ clutch:
   mu_static: {value: 0.31, source: "public sources (docs/model.md, Values from public sources): MathWorks DCT example 0.31"}
   stribeck_speed_rad_per_s: {value: 5.0, source: "assumption: slip speed at which mu falls from static to kinetic"}
   lock_slip_tolerance_rad_per_s: {value: 0.01, source: "assumption: numerical lock threshold"}
+  breakaway_displacement_m: {value: 5.0e-6, source: "public sources: pre-sliding displacement of dry friction contacts 1-10 um (Armstrong-Helouvry, Dupont, Canudas de Wit, Automatica 30(7), 1994); relative motion at the friction radius a locked clutch takes before it breaks away (docs/model.md, Clutches)"}
 
 gears:
   ratios: {value: [4.214, 3.105, 1.724, 1.268, 1.27, 1.049, 0.891], source: "Table A1 i_1..i_7"}

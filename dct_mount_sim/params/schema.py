@@ -75,6 +75,7 @@ class ClutchParams:
     mu_static: float
     stribeck_speed_rad_per_s: float
     lock_slip_tolerance_rad_per_s: float
+    breakaway_displacement_m: float
 
 
 @dataclass(frozen=True)

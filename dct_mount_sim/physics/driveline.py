@@ -64,12 +64,14 @@ PINION = (PINION1, PINION2)
 COUNTER = (COUNTER1, COUNTER2)
 
 # packed scalar parameters
-D_K10, D_C10, D_DMF_C, D_CL_N, D_CL_R, D_MU_S, D_MU_K, D_STRIBECK, D_LOCK_TOL = range(9)
-N_DP = 9
+D_K10, D_C10, D_DMF_C, D_CL_N, D_CL_R, D_MU_S, D_MU_K, D_STRIBECK, D_LOCK_TOL, D_BREAKAWAY = range(10)
+N_DP = 10
 
-# mode vector: locked flags, friction directions, previous slips
-M_LOCK1, M_LOCK2, M_DIR1, M_DIR2, M_SLIP1, M_SLIP2 = range(6)
-N_MODE = 6
+# mode vector: locked flags, friction directions, previous slips; per locked clutch the
+# pre-sliding speed [rad/s] and displacement [rad] that the torque above the static capacity
+# has driven (zero while the needed torque is within the capacity)
+M_LOCK1, M_LOCK2, M_DIR1, M_DIR2, M_SLIP1, M_SLIP2, M_PSV1, M_PSV2, M_PSD1, M_PSD2 = range(10)
+N_MODE = 10
 
 
 class DrivelineData:
@@ -109,6 +111,7 @@ class DrivelineData:
         self.dp[D_MU_K] = c.mu_kinetic
         self.dp[D_STRIBECK] = c.stribeck_speed_rad_per_s
         self.dp[D_LOCK_TOL] = c.lock_slip_tolerance_rad_per_s
+        self.dp[D_BREAKAWAY] = c.breakaway_displacement_m / self.dp[D_CL_R]  # at the friction radius [rad]
         self.gear_table, self.fd_table = build_gear_table(cfg)
         v = cfg.vehicle
         self.vehicle_inertia = v.wheel_inertia_kg_m2 + v.body_mass_kg * v.wheel_radius_m**2  # rigid tyre, at the wheel
@@ -348,17 +351,30 @@ def clutch_torques(om, tau, fn1, fn2, mode, inertia, dp):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
+def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau,
+                           h):
     """Lock / unlock the clutches after a step (hybrid transitions). Modifies ``mode``, ``om``.
 
     * slipping -> locked when the slip crossed zero (changed sign since the last step, or came
       from outside the lock tolerance to within it) and the torque needed to stay locked is
-      within the static capacity; drum and disc speeds are merged conserving angular momentum.
+      within the kinetic capacity (``mu_kinetic`` in place of ``mu_static``: the stick/slip
+      hysteresis, a lock holds up to the static capacity but forms only below the sliding one);
+      drum and disc speeds are merged conserving angular momentum.
       A clutch that has just broken away starts from zero slip: it does not relock until its
       slip has changed sign or left the tolerance band and come back (no lock at the same zero
       it broke away from).
-    * locked -> slipping when the needed torque exceeds the static capacity; the friction
-      direction is that of the needed torque, so the transmitted torque is continuous.
+    * locked -> slipping when the torque above the static capacity has moved the contact through
+      its pre-sliding (breakaway) displacement ``dp[D_BREAKAWAY]`` [rad]: while the needed torque
+      ``T`` exceeds the capacity ``C``, the excess drives the relative motion the friction no
+      longer holds, ``v += h (|T| - C) / I_rel``, ``z += h v`` (``I_rel`` the reduced inertia
+      of drum side and disc); the clutch breaks away when ``z`` exceeds the breakaway
+      displacement, and ``v = z = 0`` again as soon as ``|T| <= C`` (the pre-sliding is elastic).
+      A sub-millisecond peak of the needed torque above the capacity does not break the lock; a
+      sustained excess does within about a millisecond. The friction direction is that of the
+      needed torque, so the transmitted torque is continuous.
+
+    ``h`` is the step [s] since the last update (the update runs after every step while a locked
+    clutch has a pre-sliding displacement or its needed torque is near the capacity).
 
     ``mt`` holds the active mesh rows (:func:`active_meshes`); allocates nothing. ``tau`` (15,)
     receives the rotor torques without the clutches.
@@ -382,9 +398,19 @@ def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, spr
             tc = t1 if c == 0 else t2
             if was_locked:
                 if abs(tc) > cap * (1.0 + 1e-12):
-                    mode[lk] = 0.0
-                    mode[dr] = 1.0 if tc >= 0.0 else -1.0
-            elif abs(tc) <= cap:
+                    other = 8 if c == 0 else 4
+                    i_drum = inertia[3] + (inertia[other] if mode[M_LOCK1 + 1 - c] > 0.5 else 0.0)
+                    mode[M_PSV1 + c] += h * (abs(tc) - cap) * (1.0 / i_drum + 1.0 / inertia[disc])
+                    mode[M_PSD1 + c] += h * mode[M_PSV1 + c]
+                    if mode[M_PSD1 + c] > dp[D_BREAKAWAY]:
+                        mode[lk] = 0.0
+                        mode[dr] = 1.0 if tc >= 0.0 else -1.0
+                        mode[M_PSV1 + c] = 0.0
+                        mode[M_PSD1 + c] = 0.0
+                else:
+                    mode[M_PSV1 + c] = 0.0
+                    mode[M_PSD1 + c] = 0.0
+            elif abs(tc) <= cap * dp[D_MU_K] / dp[D_MU_S]:
                 other = 8 if c == 0 else 4
                 other_locked = mode[M_LOCK1 + 1 - c] > 0.5
                 h = inertia[3] * om[3] + inertia[disc] * om[disc]

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from ..params import Config
 from .dmf import dmf_spring_torque
-from .driveline import DrivelineData
+from .driveline import N_MODE, DrivelineData
 from .engine import mean_torque, pack_engine
 from .gears import G_A0, G_GAMMA, G_KMEAN, G_R1, G_R2, G_Z, gear_slot, mesh_stiffness
 from .mounts import assemble, crank_axis_vector
@@ -86,7 +86,7 @@ def initial_state(cfg: Config, dd: DrivelineData) -> InitialState:
     theta = np.zeros(15)
     omega = np.zeros(15)
     xm = np.zeros(N_MOUNT_STATES)
-    mode = np.zeros(6)
+    mode = np.zeros(N_MODE)
     mode[2:4] = 1.0
     idle = cfg.engine.idle_speed_rpm * RPM
     idle_thr = throttle_for_torque(cfg, 0.0, idle)

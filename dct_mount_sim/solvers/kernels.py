@@ -34,6 +34,7 @@ from ..physics.driveline import (
     D_MU_S,
     M_DIR1,
     M_LOCK1,
+    M_PSD1,
     M_SLIP1,
     active_meshes,
     chain_dynamics,
@@ -186,7 +187,7 @@ def _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
         cap = static_capacity(fn, dp[D_CL_N], dp[D_CL_R], dp[D_MU_S])
         slip = x[15 + 3] - x[15 + disc]
         if mode[M_LOCK1 + c] > 0.5:
-            if abs(tc) > cap * 0.999:
+            if abs(tc) > cap * 0.999 or mode[M_PSD1 + c] > 0.0:
                 need = True
         elif cap > 0.0 and (slip * mode[M_SLIP1 + c] <= 0.0 or abs(slip) < dp[D_LOCK_TOL]):
             need = True
@@ -207,14 +208,14 @@ def _track_slip(x, mode, dp):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau):
+def _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau, h):
     """The full hybrid update (:func:`~dct_mount_sim.physics.driveline.update_clutch_modes_mt`) at the state ``x``.
 
     numba caches this file's functions by this file's stamp only: after a change of the inlined
     physics (``physics/driveline.py``, ``physics/gears.py``), clear the cache (``*.nbi``/``*.nbc``
     in ``__pycache__``) or change this file."""
     update_clutch_modes_mt(x[0:15], x[15:30], t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia,
-                           mt, tau)
+                           mt, tau, h)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -341,7 +342,7 @@ def _advance_monolithic(x, n_sub, h, throttle, fn1, fn2, mode, ep, mthr, mspd, m
         if _mode_change_possible(x, fn1, fn2, mode, tc1, tc2, dp):
             t_e = _engine_torque_nc(x[0], x[15], thr_i, thr_a, ep, hc, kmax, mspd, mtq)
             th_w, om_w = _wheel_rel_housing(x, vp, e_crank)
-            _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
+            _update_modes(x, t_e, th_w, om_w, fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau, h)
         else:
             _track_slip(x, mode, dp)
     # outputs at the end state
@@ -425,7 +426,7 @@ def _advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, 
         _rk4_update(xd, k, n, h)
         # r: the last stage, at the step end (t_e from the waveform, the wheel extrapolated)
         if _mode_change_possible(xd, fn1, fn2, mode, r[2], r[3], dp):
-            _update_modes(xd, r[4], r[9], r[6], fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau)
+            _update_modes(xd, r[4], r[9], r[6], fn1, fn2, mode, dp, springs, st_a, st_k, inertia, mt, tau, h)
         else:
             _track_slip(xd, mode, dp)
         t += h

@@ -38,6 +38,7 @@ from dct_mount_sim.physics.driveline import (
     M_LOCK1,
     M_SLIP1,
     MESH_PAIRS,
+    N_MODE,
     DrivelineData,
 )
 from dct_mount_sim.physics.gears import G_A0, G_C, G_KMEAN, G_R1, G_R2, gear_slot
@@ -100,7 +101,7 @@ def _initial(dd: DrivelineData, locked: tuple[bool, bool], seed: int = 7):
     th[1] = th[2] + 0.05  # DMF twist inside its first stage (0.12 rad): a linear spring
     th[0] = th[1] + th[0]  # the crank-primary shaft keeps a small twist
     om = rng.uniform(-2.0, 2.0, 15)
-    mode = np.zeros(6)
+    mode = np.zeros(N_MODE)
     for c, disc in enumerate((4, 8)):
         if locked[c]:
             om[disc] = om[3]
