@@ -150,14 +150,24 @@ def _set_path(tree: dict, path: list[str], value, full: str):
     node[path[-1]] = value
 
 
-def parse_override(text: str) -> tuple[str, object]:
-    """Split ``KEY=VALUE`` (VALUE parsed as YAML) or raise ConfigError."""
+def split_assignment(text: str, option: str, error: type[Exception] = ConfigError,
+                     expected: str = "KEY=VALUE") -> tuple[str, str]:
+    """``KEY=REST`` of option ``option`` -> ``(KEY, REST)``; ``error`` names the option otherwise.
+
+    The one splitter of ``--set``, ``--vary``, ``--spread`` and the other ``KEY=...`` options.
+    """
     if "=" not in text:
-        raise ConfigError(f"--set {text}: expected KEY=VALUE")
+        raise error(f"{option} {text}: expected {expected}")
     key, raw = text.split("=", 1)
     key = key.strip()
     if not key:
-        raise ConfigError(f"--set {text}: empty key")
+        raise error(f"{option} {text}: empty key")
+    return key, raw
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """Split ``KEY=VALUE`` (VALUE parsed as YAML) or raise ConfigError."""
+    key, raw = split_assignment(text, "--set")
     try:
         value = safe_yaml.load_text(raw) if raw.strip() else None
     except yaml.YAMLError:
@@ -282,6 +292,30 @@ def load_config(scenario: str, overrides=(), no_mount: bool = False, vehicle_pat
     scenario_obj = _build_scenario(scen, spath.stem)
     cfg = Config(**sections, scenario=scenario_obj, mount_mode="rigid" if no_mount else "6dof",
                  sources=tuple(sources))
+    from .validate import validate
+
+    validate(cfg)
+    return cfg
+
+
+def config_to_mapping(cfg: Config) -> dict:
+    """``cfg`` as plain YAML data (mappings, lists, numbers, strings): the resolved configuration of a
+    run, with every override applied and the scenario's ``base:`` files merged. Floats keep every
+    bit through ``yaml.safe_dump`` (``repr``) and :func:`config_from_mapping`."""
+    def plain(v):
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+
+    return plain(dataclasses.asdict(cfg))
+
+
+def config_from_mapping(data) -> Config:
+    """The :class:`Config` of :func:`config_to_mapping`'s data, type-checked field by field and
+    validated (ConfigError naming the key)."""
+    cfg = _build(Config, data, "config")
     from .validate import validate
 
     validate(cfg)

@@ -11,7 +11,9 @@ import pytest
 from ros_helpers import TESTING, wait_for_clock
 
 from dct_mount_sim.launch import start
-from dct_mount_sim.launch.launcher import LaunchHandle, format_metrics
+from dct_mount_sim.launch.launcher import format_metrics
+from dct_mount_sim.launch.report import check_recording
+from dct_mount_sim.ros.backend import h_ns
 
 
 def _stop_clock_for(h, seconds):
@@ -34,7 +36,7 @@ def test_stopped_and_resumed_sim_clock_resumes_the_run(domain_id):
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=6"], record=False,
               domain_id=domain_id, rtf=1.0, timeout_s=4.0, keep_run_dir=True)
     try:
-        assert wait_for_clock(domain_id, 0.3), "the run did not start"
+        assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"
         _stop_clock_for(h, 5.0)
         rc = h.wait(60)
     finally:
@@ -49,11 +51,12 @@ def test_stopped_and_resumed_sim_clock_resumes_the_run(domain_id):
 @pytest.mark.ros
 @pytest.mark.e2e
 def test_sim_clock_stopped_too_long_is_named(domain_id):
+    """Stopped past the participants' backstop (2 x the 4 s lockstep timeout): sim_clock is named."""
     h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=30"], record=False,
-              domain_id=domain_id, rtf=1.0, timeout_s=2.0)
+              domain_id=domain_id, rtf=1.0, timeout_s=4.0)
     try:
-        assert wait_for_clock(domain_id, 0.3), "the run did not start"
-        _stop_clock_for(h, 12.0)
+        assert wait_for_clock(domain_id, 0.3, handle=h), f"the run did not start: {h.error}"
+        _stop_clock_for(h, 14.0)
         rc = h.wait(30)
     finally:
         h.stop()
@@ -97,7 +100,8 @@ def test_fell_behind_warning_only_when_messages_are_missing(tmp_path, n_messages
     """Missing ticks: incomplete, "the recorder fell behind"; re-sent stamps (more messages than
     ticks, every tick present): complete and no such warning."""
     bag = _bag_with_commands(tmp_path, n_messages, 11)
-    check = LaunchHandle._check_recording(_handle_for(bag, 10))  # 11 expected per command topic
+    h = _handle_for(bag, 10)  # 11 expected per command topic
+    check = check_recording(h.recording_path, h.n_ticks, h_ns(h.config), h.human_period_ticks, h.without)
     assert check["recording_complete"] is complete
     text = format_metrics({"scenario": "x", **check})
     assert ("the recorder fell behind" in text) is not complete

@@ -1,7 +1,9 @@
 """Shared parameter handling and ``main`` plumbing of the node set (no physics here).
 
 Every node declares the *common* parameters (:data:`COMMON_PARAMS`), loads the configuration
-through the backend, and validates; bad values raise :class:`ParamError` whose one-line
+(the resolved configuration file ``config_file`` the launcher wrote into the run folder, or, for
+a node started by hand without one, ``scenario``, ``vehicle_config``, ``set``, ``no_mount`` and
+``h_comm_s`` through the backend), and validates; bad values raise :class:`ParamError` whose one-line
 message is printed as ``<node>: <message>`` before anything runs (exit code 2).
 """
 
@@ -16,6 +18,7 @@ from rclpy.parameter import Parameter
 from .. import backend as B
 from .. import lockstep as L
 from .. import topics as T
+from ..param_rules import ParamError, check_common, check_participant
 
 
 def physical_ns(t_s) -> int:
@@ -23,12 +26,10 @@ def physical_ns(t_s) -> int:
     return int(round(float(t_s) * 1e9))
 
 
-class ParamError(ValueError):
-    """Invalid parameter; the message is one line and names the parameter."""
-
-
 #: name -> (default, description). ``Parameter.Type.STRING_ARRAY`` marks an unset string array.
 COMMON_PARAMS: dict[str, tuple[object, str]] = {
+    "config_file": ("", "resolved configuration of the run (the launcher's <run dir>/config.resolved.yaml); "
+                        "when given, scenario, vehicle_config, set, no_mount, h_comm_s and backend are not used"),
     "scenario": ("start", "scenario name (config/scenarios/NAME.yaml) or path to a scenario YAML"),
     "vehicle_config": ("", "alternative vehicle YAML ('' = config/vehicle.yaml)"),
     "set": (Parameter.Type.STRING_ARRAY, "KEY=VALUE overrides, e.g. ['scenario.duration_s=0.5']"),
@@ -88,34 +89,19 @@ def declare(node: Node, table: dict) -> dict:
 
 
 def validate_common(v: dict) -> None:
-    if not v["scenario"]:
-        raise ParamError("scenario: must not be empty")
-    if v["timeout_s"] <= 0:
-        raise ParamError(f"timeout_s: must be > 0, got {v['timeout_s']}")
-    if not v["startup_timeout_s"] > 0:
-        raise ParamError(f"startup_timeout_s: must be > 0, got {v['startup_timeout_s']}")
-    if not 1 <= v["clock_period_ticks"] <= 100:
-        raise ParamError(f"clock_period_ticks: must be in 1..100, got {v['clock_period_ticks']}")
-    if not v["clock_period_ticks"] <= v["lead_ticks"] <= T.PORT_QOS_DEPTH // 2:
-        raise ParamError(f"lead_ticks: must be in clock_period_ticks ({v['clock_period_ticks']}).."
-                         f"{T.PORT_QOS_DEPTH // 2}, got {v['lead_ticks']}")
-    if v["loop"] not in ("waitset", "executor", "events"):
-        raise ParamError(f"loop: must be waitset, executor or events, got '{v['loop']}'")
-    for item in v["set"]:
-        if "=" not in item:
-            raise ParamError(f"set: '{item}' is not KEY=VALUE")
+    """:func:`..param_rules.check_common` (the rules the launcher checks too)."""
+    check_common(v)
 
 
 def load_backend(v: dict):
     """(config, units, n_ticks) from the common parameters; ParamError on any bad input.
 
-    A configuration the launcher resolved before forking this process is taken over as it is
-    (:func:`..backend.resolved`), so no node loads the YAML files or builds the units again."""
-    hit = B.resolved(B.resolved_key(v["backend"], v["scenario"], v["set"], v["no_mount"], v["vehicle_config"],
-                                    v["h_comm_s"]))
-    if hit is not None:
-        return hit
+    With ``config_file`` the resolved configuration the launcher wrote (:func:`..backend.load_resolved`:
+    a forked node takes over the launcher's objects without reading the file); without, the node
+    resolves ``scenario``, ``vehicle_config``, ``set``, ``no_mount`` and ``h_comm_s`` itself."""
     try:
+        if v["config_file"]:
+            return B.load_resolved(v["config_file"])
         be = B.get_backend(v["backend"])
         config, units = B.load(be, v["scenario"], v["set"], v["no_mount"], v["vehicle_config"], v["h_comm_s"])
         B.check_topology(units)
@@ -149,13 +135,7 @@ class ParticipantNode(Node):
         self.params = declare(self, COMMON_PARAMS)
         self.params.update(declare(self, PARTICIPANT_PARAMS))
         validate_common(self.params)
-        if self.params["human_topics"] not in ("auto", "always", "off"):
-            raise ParamError(f"human_topics: must be auto, always or off, got '{self.params['human_topics']}'")
-        if self.params["human_period_ticks"] < 1:
-            raise ParamError(f"human_period_ticks: must be >= 1, got {self.params['human_period_ticks']}")
-        if not 1 <= self.params["human_burst_ticks"] <= T.MAX_HUMAN_BURST_TICKS:
-            raise ParamError(f"human_burst_ticks: must be in 1..{T.MAX_HUMAN_BURST_TICKS}, "
-                             f"got {self.params['human_burst_ticks']}")
+        check_participant(self.params)
         self.config, self.units, self.n_ticks = load_backend(self.params)
         if self.UNIT not in self.units:
             raise ParamError(f"backend '{self.params['backend']}' has no unit '{self.UNIT}'")

@@ -1,7 +1,7 @@
 """Physics-free stand-in units with the real node set's unit names and ports (no rclpy).
 
 Used by the ROS tests and by the middleware-floor benchmark as the backend
-``dct_mount_sim.ros.testing_units``. Each unit keeps a small state vector and mixes its inputs
+``dct_mount_sim.testing.units``. Each unit keeps a small state vector and mixes its inputs
 with cheap, deterministic, order-sensitive float64 arithmetic, so any dropped, repeated or
 reordered tick changes the outputs. Element 0 of every output port is a *time marker*
 ``k * h_comm_s`` (s), like the time stamp that leads the real units' state ports: ``k`` is 0 for
@@ -20,7 +20,7 @@ cold cache; default 0).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -93,6 +93,24 @@ def load_config(scenario: str, overrides=(), no_mount: bool = False, vehicle_pat
         raise ValueError(f"dummy.warmup_s: must be >= 0, got {warmup_s}")
     return DummyConfig(cosim=cosim, scenario=scen, mount_mode="rigid" if no_mount else "6dof", work=work,
                        warmup_s=warmup_s)
+
+
+def config_to_mapping(config: DummyConfig) -> dict:
+    """``config`` as plain YAML data (the launcher's resolved configuration file)."""
+    d = asdict(config)
+    d["scenario"]["events"] = [list(e) for e in d["scenario"]["events"]]
+    return d
+
+
+def config_from_mapping(data: dict) -> DummyConfig:
+    """The :class:`DummyConfig` of :func:`config_to_mapping`'s data (ValueError on bad data)."""
+    try:
+        scen = dict(data["scenario"])
+        scen["events"] = tuple(tuple(e) for e in scen.get("events", ()))
+        return DummyConfig(cosim=DummyCosim(**data["cosim"]), scenario=DummyScenario(**scen),
+                           **{k: v for k, v in data.items() if k not in ("cosim", "scenario")})
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"config: not a testing-backend configuration ({exc})") from None
 
 
 class _DummyUnit(Unit):
