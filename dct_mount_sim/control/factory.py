@@ -12,7 +12,7 @@ def make_controller(cfg: Config, init: InitialState) -> LaunchShiftController:
     return LaunchShiftController(
         cfg.scenario.controller, cfg.engine.idle_speed_rpm, cfg.cosim.h_comm_s, init.gears,
         idle_throttle=init.idle_throttle, base_throttle=init.throttle,
-        active_clutch=cfg.scenario.initial.active_clutch,
+        active_clutch=cfg.scenario.initial.active_clutch, firing_order=min(cfg.engine.harmonic_orders),
     )
 
 

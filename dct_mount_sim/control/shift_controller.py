@@ -14,6 +14,9 @@ launch   (from ``launch_start_s``) a throttle feedforward rises to ``launch_thro
          to 1800 r/min, which is maintained");
          clutch 1 normal force ramps to ``clutch1_launch_force_n``; once clutch 1 locks its
          force ramps to ``clutch_clamp_force_n`` and the throttle is held (launch complete).
+         The held throttle is the mean of the commands over the last firing period (the speed
+         loop follows the engine speed's firing ripple; the phase of that ripple at the lock
+         sample must not set the throttle of the rest of the run).
 Clutch force ramps are raised-cosine (:func:`smooth_step`): no slope jump, so no jerk step.
 
 torque   (from ``shift_start_s``, ``shift_torque_phase_s`` long) clutch 1 releases from
@@ -21,7 +24,7 @@ torque   (from ``shift_start_s``, ``shift_torque_phase_s`` long) clutch 1 releas
          ``clutch2_shift_force_n``: the two capacities add up to about the transmitted torque.
 inertia  the PID pulls the engine speed down a ramp to the clutch 2 disc speed (torque
          intervention) so that clutch 2 locks by ``shift_end_s - shift_lock_margin_s``;
-         after lock clutch 2 clamps and the throttle of the lock instant is held (shift complete;
+         after lock clutch 2 clamps and the throttle is held as at the launch lock (shift complete;
          a speed loop holding the lock speed would close the throttle as the car speeds up).
 cruise   (no launch configured) throttle = base + pedal (``tip_throttle_high`` - base);
          the active clutch clamped.
@@ -30,12 +33,15 @@ cruise   (no launch configured) throttle = base + pedal (``tip_throttle_high`` -
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from ..params.schema import ControllerParams
 from .pid import PID
 
 RPM = math.pi / 30.0
+HOLD_HISTORY = 256
+"""Throttle commands kept for the held throttle's firing-period mean (40 ms at idle with 1 ms steps)."""
 
 
 def smooth_step(s: float) -> float:
@@ -66,8 +72,10 @@ class LaunchShiftController:
     """See module docstring. State lives in the instance (one instance per run)."""
 
     def __init__(self, params: ControllerParams, idle_rpm: float, dt_s: float, initial_gears: tuple,
-                 idle_throttle: float, base_throttle: float, active_clutch: int):
+                 idle_throttle: float, base_throttle: float, active_clutch: int, firing_order: float = 2.0):
         self.p = params
+        self.firing_order = firing_order
+        self.history = deque(maxlen=HOLD_HISTORY)  # the last throttle commands, newest last
         self.dt = dt_s
         self.idle = idle_rpm * RPM
         self.gears = tuple(initial_gears)
@@ -164,10 +172,22 @@ class LaunchShiftController:
             # locked the engine speed is the vehicle's times the ratio; a speed loop would fight
             # the shuffle mode and, holding the lock speed, close the throttle as the car speeds up
             if self.hold_phase != self.phase:  # first step of this hold
-                self.hold_throttle = self.last_throttle
+                self.hold_throttle = self._firing_mean(m.engine_speed_rad_s)
                 self.hold_phase = self.phase
             thr = self.hold_throttle
         else:
             thr = min(1.0, max(0.0, self.pid.update(target - m.engine_speed_rad_s) + ff))
         self.last_throttle = thr
+        self.history.append(thr)
         return Commands((f1, f2), self.gears, thr)
+
+    def _firing_mean(self, engine_speed: float) -> float:
+        """Mean of the throttle commands over the last firing period ``2 pi / (order w)`` (at
+        least the last command): the speed loop follows the engine speed's firing ripple, and
+        the held throttle is its mean, not the phase of that ripple the lock happens to fall on."""
+        if not self.history:
+            return self.last_throttle
+        w = max(engine_speed, 1.0)
+        n = int(round(2.0 * math.pi / (self.firing_order * w * self.dt)))
+        n = min(len(self.history), max(1, n))
+        return sum(list(self.history)[-n:]) / n
