@@ -413,12 +413,12 @@ def update_clutch_modes_mt(th, om, t_engine, th_w, om_w, fn1, fn2, mode, dp, spr
             elif abs(tc) <= cap * dp[D_MU_K] / dp[D_MU_S]:
                 other = 8 if c == 0 else 4
                 other_locked = mode[M_LOCK1 + 1 - c] > 0.5
-                h = inertia[3] * om[3] + inertia[disc] * om[disc]
+                mom = inertia[3] * om[3] + inertia[disc] * om[disc]  # angular momentum (h is the step)
                 itot = inertia[3] + inertia[disc]
                 if other_locked:
-                    h += inertia[other] * om[other]
+                    mom += inertia[other] * om[other]
                     itot += inertia[other]
-                w = h / itot
+                w = mom / itot
                 om[3] = w
                 om[disc] = w
                 if other_locked:

@@ -72,3 +72,37 @@ def test_no_lock_slip_lock_within_20_ms(runs, name):
         assert np.all(gaps >= MIN_GAP_S), (name, clutch, transitions(res, clutch))
     if name == "tip_in_out":  # steady driving on clutch 1, tip-in and tip-out: the lock holds
         assert transitions(res, 1) == [] and transitions(res, 2) == []
+
+
+def test_a_lock_in_the_same_update_leaves_the_other_clutchs_breakaway_to_the_step():
+    """Clutch 1 locks in the update in which the locked clutch 2 carries more than its static
+    capacity: clutch 2's pre-sliding advances by the step ``h`` only (under 1 urad after one
+    1e-5 s step, far below the breakaway displacement), so it stays locked."""
+    from dct_mount_sim.physics.driveline import (
+        D_BREAKAWAY,
+        M_LOCK1,
+        M_LOCK2,
+        M_PSD2,
+        M_SLIP1,
+        N_MODE,
+        DrivelineData,
+        active_meshes,
+        update_clutch_modes_mt,
+    )
+    from dct_mount_sim.physics.gears import gear_slot
+
+    dd = DrivelineData(load_config("start"))
+    mt = np.empty((4, dd.gear_table.shape[2]))
+    active_meshes(dd.gear_table, dd.fd_table, gear_slot(0, 1), gear_slot(1, 2), mt)
+    th, om = np.zeros(15), np.zeros(15)
+    th[8] = 1e-4  # clutch 2 disc against input gear 2: 87 N m on the locked pair
+    om[4] = -0.005  # clutch 1 slip 0.005 rad/s, inside the lock tolerance, from 0.5 rad/s
+    mode = np.zeros(N_MODE)
+    mode[M_LOCK2] = 1.0
+    mode[M_SLIP1] = 0.5
+    h = 1e-5
+    update_clutch_modes_mt(th, om, 0.0, 0.0, 0.0, 4500.0, 500.0, mode, dd.dp, dd.springs, dd.stage_angles,
+                           dd.stage_stiffness, dd.inertia, mt, np.empty(15), h)
+    assert mode[M_LOCK1] > 0.5  # clutch 1 locked in this update
+    assert 0.0 < mode[M_PSD2] < 0.05 * dd.dp[D_BREAKAWAY]  # clutch 2 over its capacity, pre-sliding by h^2
+    assert mode[M_LOCK2] > 0.5
