@@ -134,7 +134,7 @@ vehicle:
   gravity_m_per_s2: {value: 9.81, source: "constant"}
 
 solver:
-  step_s: {value: 2.0e-5, source: "monolithic RK4 step: convergence study, docs/solver.md (0.20 % of a 1e-6 s run)"}
+  step_s: {value: 1.0e-5, source: "monolithic RK4 step: convergence study, docs/solver.md (benchmarks/convergence.py: 2e-5 s is 4.8 % off a 1e-6 s run in the rigid shift, 1e-5 s below 0.001 %)"}
   output_rate_hz: {value: 1000.0, source: "CSV/metrics sample rate"}
 
 cosim:
