@@ -1,7 +1,7 @@
 """Energy balance of the torsional chain, integrated with the real co-simulation kernel.
 
 With every damper off, no engine torque (a zero torque waveform), the wheel held still and a
-constant mesh stiffness (``helical_overlap_ratio = 1`` removes every harmonic of eq. (9)),
+constant mesh stiffness (``mesh_harmonics = 0`` keeps the mean of eq. (9) only),
 the chain is a conservative system: kinetic energy plus the energy of the shaft springs, the
 DMF spring (:func:`dct_mount_sim.physics.dmf.dmf_spring_energy`), the meshes and the half
 shaft stays constant. Open clutches carry no torque (zero normal force); a locked clutch is a
@@ -38,6 +38,7 @@ from dct_mount_sim.physics.driveline import (
     M_LOCK1,
     M_SLIP1,
     MESH_PAIRS,
+    N_MODE,
     DrivelineData,
 )
 from dct_mount_sim.physics.gears import G_A0, G_C, G_KMEAN, G_R1, G_R2, gear_slot
@@ -64,7 +65,7 @@ SUB = 2000  # steps per window (one sample of the energy per millisecond)
 
 
 def _config(damped: bool):
-    ov = ["gears.helical_overlap_ratio=1.0", f"cosim.substep_s={H}", f"cosim.waveform_samples={N_W}"]
+    ov = ["gears.mesh_harmonics=0", f"cosim.substep_s={H}", f"cosim.waveform_samples={N_W}"]
     if not damped:
         # mesh_damping_ratio must be > 0 (params.validate): 1e-300 is zero for every purpose
         ov += ["driveline.shaft_damping_ratio=0", "driveline.dmf_damping_n_m_s_per_rad=0",
@@ -87,7 +88,7 @@ def energy(x, dd: DrivelineData, slots) -> float:
         e += 0.5 * k * (th[int(i)] - th[int(j)]) ** 2
     e += dmf_spring_energy(th[1] - th[2], dd.stage_angles, dd.stage_stiffness)
     for row, (i, j) in zip(_mesh_rows(dd, slots), MESH_PAIRS, strict=True):
-        assert np.max(np.abs(row[G_A0:])) < 1e-12 * row[G_KMEAN]  # constant mesh stiffness
+        assert row.shape[0] == G_A0  # constant mesh stiffness: no Fourier terms (mesh_harmonics = 0)
         e += 0.5 * row[G_KMEAN] * (row[G_R1] * th[i] - row[G_R2] * th[j]) ** 2
     e += 0.5 * dd.dp[D_K10] * th[14] ** 2
     return e
@@ -100,7 +101,7 @@ def _initial(dd: DrivelineData, locked: tuple[bool, bool], seed: int = 7):
     th[1] = th[2] + 0.05  # DMF twist inside its first stage (0.12 rad): a linear spring
     th[0] = th[1] + th[0]  # the crank-primary shaft keeps a small twist
     om = rng.uniform(-2.0, 2.0, 15)
-    mode = np.zeros(6)
+    mode = np.zeros(N_MODE)
     for c, disc in enumerate((4, 8)):
         if locked[c]:
             om[disc] = om[3]
