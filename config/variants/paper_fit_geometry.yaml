@@ -73,6 +73,7 @@ clutch:
   mu_static: {value: 0.31, source: "public sources (docs/model.md, Values from public sources): MathWorks DCT example 0.31"}
   stribeck_speed_rad_per_s: {value: 5.0, source: "assumption: slip speed at which mu falls from static to kinetic"}
   lock_slip_tolerance_rad_per_s: {value: 0.01, source: "assumption: numerical lock threshold"}
+  breakaway_displacement_m: {value: 5.0e-6, source: "public sources: pre-sliding displacement of dry friction contacts 1-10 um (Armstrong-Helouvry, Dupont, Canudas de Wit, Automatica 30(7), 1994); relative motion at the friction radius a locked clutch takes before it breaks away (docs/model.md, Clutches)"}
 
 gears:
   ratios: {value: [4.214, 3.105, 1.724, 1.268, 1.27, 1.049, 0.891], source: "Table A1 i_1..i_7"}
@@ -84,12 +85,13 @@ gears:
   final_drive_pinion_teeth: {value: [16.0, 19.0], source: "assumption"}
   center_distance_m: {value: 0.075, source: "assumption: input-countershaft centre distance"}
   ring_gear_base_radius_m: {value: 0.08, source: "assumption"}
-  pressure_angle_rad: {value: 0.349066, source: "assumption: 20 deg"}
+  pressure_angle_rad: {value: 0.349066, source: "assumption: 20 deg transverse pressure angle (base radius = pitch radius x cos)"}
   single_tooth_stiffness_n_per_m: {value: 1.0e+8, source: "public sources (docs/model.md, Values from public sources): 1e8-3e8 N/m (ISO 6336); low end keeps the fastest mesh mode explicit-integrable"}
-  contact_ratio: {value: 1.6, source: "assumption: typical spur/helical transverse contact ratio"}
-  helical_overlap_ratio: {value: 1.95, source: "assumption: DCT gears are helical, designed for an overlap ratio near 2 (an integer overlap cancels the mesh-stiffness fluctuation of eq. (9)); 1.95 leaves a residual fluctuation. 1.2 excited a ~100 Hz driveline vibration and clutch chatter at lock (docs/model.md)"}
-  mesh_harmonics: {value: 3, source: "assumption: Fourier terms kept in eq. (9)"}
-  mesh_damping_ratio: {value: 0.05, source: "assumption"}
+  helix_angle_rad: {value: 0.436332, source: "assumption: 25 deg, inside the 20-35 deg of passenger-car transmission gears (Naunheimer et al., Automotive Transmissions, 2nd ed. 2011, gear design); with the face widths it gives the contact and overlap ratios of every pair (docs/model.md, Gears); 0 = the paper's spur gears"}
+  face_width_m: {value: 0.020, source: "assumption: shifting-gear face width of a compact passenger-car DCT (15-25 mm)"}
+  final_drive_face_width_m: {value: 0.025, source: "assumption: final-drive face width, wider than the shifting gears for the higher torque"}
+  mesh_harmonics: {value: 0, source: "assumption: constant mean stiffness of eq. (9) by default; 3 keeps the geometric ripple (docs/model.md, Gears: with it the co-simulation is 7.1 % off the monolithic run in tip_in_out, above the 5 % agreement bound)"}
+  mesh_damping_ratio: {value: 0.03, source: "public sources: gear-mesh damping ratios 0.03-0.17 (Kasuba and Evans 1981), the low end: on each mesh's mode in the assembled chain (docs/model.md, Gears); 0.05 needs solver steps below 6.5e-6 s (the damped ring gear)"}
 
 mount:
   mass_kg: {value: 253.0, source: "Table A1 m_p"}
@@ -132,7 +134,7 @@ vehicle:
   gravity_m_per_s2: {value: 9.81, source: "constant"}
 
 solver:
-  step_s: {value: 2.0e-5, source: "monolithic RK4 step: convergence study, docs/solver.md (0.20 % of a 1e-6 s run)"}
+  step_s: {value: 1.0e-5, source: "monolithic RK4 step: convergence study, docs/solver.md (benchmarks/convergence.py: 2e-5 s is 4.8 % off a 1e-6 s run in the rigid shift, 1e-5 s below 0.001 %)"}
   output_rate_hz: {value: 1000.0, source: "CSV/metrics sample rate"}
 
 cosim:

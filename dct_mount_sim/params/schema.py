@@ -75,6 +75,7 @@ class ClutchParams:
     mu_static: float
     stribeck_speed_rad_per_s: float
     lock_slip_tolerance_rad_per_s: float
+    breakaway_displacement_m: float
 
 
 @dataclass(frozen=True)
@@ -90,8 +91,9 @@ class GearParams:
     ring_gear_base_radius_m: float
     pressure_angle_rad: float
     single_tooth_stiffness_n_per_m: float
-    contact_ratio: float
-    helical_overlap_ratio: float
+    helix_angle_rad: float
+    face_width_m: float
+    final_drive_face_width_m: float
     mesh_harmonics: int
     mesh_damping_ratio: float
 
