@@ -63,9 +63,10 @@ def test_default_discovery_binds_loopback_only(domain_id, monkeypatch):
     for v in PROFILE_VARS:
         monkeypatch.delenv(v, raising=False)
     monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
-    per_node = _run_sockets(domain_id, "localhost")
-    assert set(per_node) >= {"engine", "driveline", "mount_vehicle", "shift_controller", "driver", "sim_clock"}
-    for name, socks in per_node.items():
+    per_process = _run_sockets(domain_id, "localhost")
+    held = {node for name in per_process for node in name.split("+")}  # process names: nodes joined by '+'
+    assert held >= {"engine", "driveline", "mount_vehicle", "shift_controller", "driver", "sim_clock"}
+    for name, socks in per_process.items():
         assert socks, f"{name}: no socket found"
         bad = [s for s in socks if not (s[1].startswith("127.") or s[1] in ("::1", MULTICAST_GROUP))]
         assert not bad, f"{name}: sockets outside loopback: {bad}"
