@@ -69,3 +69,41 @@ def wait_for_clock(domain_id: int, min_time_s: float, timeout_s: float = 300.0, 
     finally:
         rclpy.try_shutdown(context=ctx)
     return seen[0] >= min_time_s
+
+
+class StandInPub:
+    """A publisher of :class:`StandInNode`: keeps what is published (``sent``); ``routed`` is free
+    for a test that forwards the messages itself."""
+
+    def __init__(self, topic: str):
+        self.topic, self.sent, self.routed = topic, [], 0
+
+    def publish(self, data) -> None:
+        self.sent.append(data)
+
+    def get_subscription_count(self) -> int:
+        return 1
+
+
+class StandInNode:
+    """What the lockstep agents use of an rclpy node, without DDS: records the subscription handlers
+    per topic (``handlers``) and the publishers (``pubs``); ``others`` maps a topic to the names of
+    nodes elsewhere on the domain that publish it."""
+
+    def __init__(self, others: dict | None = None):
+        self.handlers: dict[str, list] = {}
+        self.pubs: list[StandInPub] = []
+        self.others = dict(others or {})
+
+    def create_subscription(self, _type, topic, handler, _qos, raw=False):
+        self.handlers.setdefault(topic, []).append(handler)
+        return object()
+
+    def create_publisher(self, _type, topic, _qos):
+        self.pubs.append(StandInPub(topic))
+        return self.pubs[-1]
+
+    def get_publishers_info_by_topic(self, topic):
+        from types import SimpleNamespace
+
+        return [SimpleNamespace(node_namespace="/", node_name=n) for n in self.others.get(topic, [])]

@@ -8,48 +8,17 @@ The participant and sim_clock run on a stand-in node (no DDS) that records what 
 from __future__ import annotations
 
 import time
-from types import SimpleNamespace
 
 import pytest
 
 pytest.importorskip("sensor_msgs")
 
+from ros_helpers import StandInNode  # noqa: E402
+
 from dct_mount_sim.ros import backend as B  # noqa: E402
 from dct_mount_sim.ros import topics as T  # noqa: E402
 from dct_mount_sim.ros.lockstep import DomainConflict, Participant, SimClock  # noqa: E402
 from dct_mount_sim.testing import units as tu  # noqa: E402
-
-
-class _Pub:
-    def __init__(self, topic):
-        self.topic = topic
-        self.sent = []
-
-    def publish(self, data):
-        self.sent.append(data)
-
-    def get_subscription_count(self):
-        return 1
-
-
-class _Node:
-    """What Participant and SimClock use of an rclpy node; ``others`` maps a topic to the names
-    of nodes of another node set that publish it."""
-
-    def __init__(self, others=None):
-        self.others = dict(others or {})
-        self.pubs: list[_Pub] = []
-
-    def create_subscription(self, _type, _topic, _handler, _qos, raw=False):
-        return object()
-
-    def create_publisher(self, _type, topic, _qos):
-        pub = _Pub(topic)
-        self.pubs.append(pub)
-        return pub
-
-    def get_publishers_info_by_topic(self, topic):
-        return [SimpleNamespace(node_namespace="/", node_name=n) for n in self.others.get(topic, [])]
 
 
 def _setup():
@@ -65,7 +34,7 @@ def _engine(node, gate):
 
 def test_publishers_wait_for_the_gate_then_stamp_0_goes_out(tmp_path):
     gate = tmp_path / "domain_clear"
-    node = _Node()
+    node = StandInNode()
     p = _engine(node, gate)
     assert node.pubs == []
     now = time.monotonic()
@@ -84,7 +53,7 @@ def test_an_output_topic_held_by_another_node_set_is_refused_without_publishing(
     gate.write_text("1\n")
     cfg, units = _setup()
     out = T.output_topics("engine", units["engine"].outputs)[0].topic
-    node = _Node({out: ["engine"]})
+    node = StandInNode({out: ["engine"]})
     p = _engine(node, gate)
     p.poll(time.monotonic())
     assert p.error is not None and out in p.error and "another node set" in p.error, p.error
@@ -93,7 +62,7 @@ def test_an_output_topic_held_by_another_node_set_is_refused_without_publishing(
 
 def test_a_gate_that_never_opens_fails_naming_it(tmp_path):
     gate = tmp_path / "domain_clear"
-    node = _Node()
+    node = StandInNode()
     p = _engine(node, gate)
     p.poll(time.monotonic())
     assert p.error is None
@@ -106,7 +75,7 @@ def test_sim_clock_opens_the_gate_only_on_a_free_domain(tmp_path):
     cfg, units = _setup()
     gate = tmp_path / "domain_clear"
     with pytest.raises(DomainConflict, match="another node set"):
-        SimClock(_Node({T.CLOCK_TOPIC: ["sim_clock"]}), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
+        SimClock(StandInNode({T.CLOCK_TOPIC: ["sim_clock"]}), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
     assert not gate.exists()
-    SimClock(_Node(), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
+    SimClock(StandInNode(), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
     assert gate.exists()

@@ -12,6 +12,8 @@ import pytest
 
 pytest.importorskip("sensor_msgs")
 
+from ros_helpers import StandInNode  # noqa: E402
+
 from dct_mount_sim.ros import backend as B  # noqa: E402
 from dct_mount_sim.ros import cdr  # noqa: E402
 from dct_mount_sim.ros import topics as T  # noqa: E402
@@ -19,38 +21,10 @@ from dct_mount_sim.ros.lockstep import Participant  # noqa: E402
 from dct_mount_sim.testing import units as tu  # noqa: E402
 
 
-class _Pub:
-    def __init__(self):
-        self.sent = []
-
-    def publish(self, data):
-        self.sent.append(data)
-
-    def get_subscription_count(self):
-        return 1
-
-
-class _Node:
-    """What Participant uses of an rclpy node."""
-
-    def __init__(self):
-        self.handlers = {}
-
-    def create_subscription(self, _type, topic, handler, _qos, raw=False):
-        self.handlers[topic] = handler
-        return object()
-
-    def create_publisher(self, _type, _topic, _qos):
-        return _Pub()
-
-    def get_publishers_info_by_topic(self, _topic):
-        return []
-
-
 def _engine():
     cfg = tu.load_config("dummy", ["scenario.duration_s=0.01"])
     units = tu.build_units(cfg)
-    node = _Node()
+    node = StandInNode()
     p = Participant(node, "engine", cfg, units, B.n_ticks(cfg), timeout_s=5.0)
     table = T.port_table(units)
     ot = table["throttle_command"]
@@ -59,7 +33,7 @@ def _engine():
     def send(k):
         vec = [0.1] * ot.size
         data = codec.encode(k * p.h_ns, vec) if ot.field == "position" else codec.encode(k * p.h_ns, (), (), vec)
-        node.handlers[ot.topic](data)
+        node.handlers[ot.topic][0](data)
 
     return p, send, ot.topic
 

@@ -12,41 +12,14 @@ import pytest
 
 pytest.importorskip("sensor_msgs")
 
+from ros_helpers import StandInNode  # noqa: E402
+
 from dct_mount_sim.ros import backend as B  # noqa: E402
 from dct_mount_sim.ros import cdr  # noqa: E402
 from dct_mount_sim.ros.lockstep import LocalBus, Participant  # noqa: E402
 from dct_mount_sim.testing import units as tu  # noqa: E402
 
 UNITS = ("engine", "driveline", "mount_vehicle", "shift_controller", "driver")
-
-
-class _Pub:
-    def __init__(self, topic):
-        self.topic, self.sent, self.routed = topic, [], 0
-
-    def publish(self, data):
-        self.sent.append(data)
-
-    def get_subscription_count(self):
-        return 1
-
-
-class _Node:
-    """What Participant uses of an rclpy node; records its subscriptions and publishers."""
-
-    def __init__(self):
-        self.handlers, self.pubs = {}, []
-
-    def create_subscription(self, _type, topic, handler, _qos, raw=False):
-        self.handlers.setdefault(topic, []).append(handler)
-        return object()
-
-    def create_publisher(self, _type, topic, _qos):
-        self.pubs.append(_Pub(topic))
-        return self.pubs[-1]
-
-    def get_publishers_info_by_topic(self, _topic):
-        return []
 
 
 def _run(groups, topic_names=None):
@@ -59,7 +32,7 @@ def _run(groups, topic_names=None):
     for g in groups:
         bus = LocalBus(g) if len(g) > 1 else None
         for u in g:
-            nodes[u] = _Node()
+            nodes[u] = StandInNode()
             parts[u] = Participant(nodes[u], u, cfg, units, n, timeout_s=5.0, bus=bus,
                                    topic_names=(topic_names or {}).get(u))
         if bus is not None:
@@ -113,7 +86,7 @@ def test_a_topic_no_local_participant_publishes_falls_back_to_a_subscription():
     cfg = tu.load_config("dummy", ["scenario.duration_s=0.05"])
     units = tu.build_units(cfg)
     bus = LocalBus(("engine", "driveline"))
-    ne, nd = _Node(), _Node()
+    ne, nd = StandInNode(), StandInNode()
     Participant(ne, "engine", cfg, units, B.n_ticks(cfg), bus=bus)
     d = Participant(nd, "driveline", cfg, units, B.n_ticks(cfg), bus=bus,
                     topic_names={"engine_outputs": "/elsewhere/engine"})
