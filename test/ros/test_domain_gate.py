@@ -77,5 +77,8 @@ def test_sim_clock_opens_the_gate_only_on_a_free_domain(tmp_path):
     with pytest.raises(DomainConflict, match="another node set"):
         SimClock(StandInNode({T.CLOCK_TOPIC: ["sim_clock"]}), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
     assert not gate.exists()
-    SimClock(StandInNode(), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
-    assert gate.exists()
+    clock = SimClock(StandInNode(), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
+    clock.poll(time.monotonic())
+    assert not gate.exists()  # not before GATE_DELAY_S
+    clock.poll(clock.t_created + clock.GATE_DELAY_S + 0.6)
+    assert gate.exists() and clock.error is None

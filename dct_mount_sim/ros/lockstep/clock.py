@@ -121,10 +121,10 @@ class SimClock(Agent, ClockReport):
         self._clock_pub = node.create_publisher(clock_type(), T.CLOCK_TOPIC, T.clock_pub_qos())
         self._status_pub = node.create_publisher(DiagnosticArray, T.STATUS_TOPIC, T.status_qos())
         self.domain_gate = domain_gate
-        """File created here once no other node set was found on the domain; the participants of
-        this node set create their publishers only after it exists (``Participant(domain_gate=)``)."""
-        if domain_gate:
-            write_text_atomic(domain_gate, f"{os.getpid()}\n")
+        """File created once no other node set was found on the domain, by a check at least
+        :attr:`GATE_DELAY_S` after this node's creation; the participants of this node set create
+        their publishers only after it exists (``Participant(domain_gate=)``)."""
+        self._gate_open = not domain_gate
         self.t_created = time.monotonic()
         self.t0: float | None = None
         self.t_end: float | None = None
@@ -175,6 +175,11 @@ class SimClock(Agent, ClockReport):
             self.lateness_s.append(time.monotonic() - (self.t0 + k * self.h_ns / NS / self.rtf))
         self.published_tick = k
         self._last_pub_wall = now
+
+    GATE_DELAY_S = 1.5
+    """The domain gate opens on a check at least this long after the creation (plus the 0.5 s
+    discovery settle before it): a running node set's endpoints can take longer than 0.5 s to be
+    discovered, and the participants warm up meanwhile."""
 
     def _refuse_if_other_node_set(self, own: int) -> None:
         """Raise :class:`DomainConflict` when another sim_clock's ``/clock`` or ``/sim/status`` is on
@@ -241,6 +246,9 @@ class SimClock(Agent, ClockReport):
                 except DomainConflict as exc:
                     self._fail(str(exc))
                     return None
+                if not self._gate_open and now - self.t_created >= self.GATE_DELAY_S:
+                    write_text_atomic(self.domain_gate, f"{os.getpid()}\n")
+                    self._gate_open = True
             ready = done >= 0 and not self._subscribers_ready()
             if ready and self._ready_since is None:
                 self._ready_since = now
