@@ -109,36 +109,15 @@ class LockstepLoop:
             deadline = self._poll_all()
 
     def _run_waitset(self):
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
-        context = self.nodes[0].context
-        pairs = [(sub, handler) for a in self.agents for sub, handler in a.subscriptions]
-        with ExitStack() as stack:
-            handles = []
-            for sub, _h in pairs:
-                stack.enter_context(sub.handle)
-                handles.append(sub.handle)
-            stack.enter_context(context.handle)
-            by_ptr = {h.pointer: (h, sub.msg_type, sub.raw, handler)
-                      for h, (sub, handler) in zip(handles, pairs, strict=True)}
-            ws = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, context.handle)
+        pairs = [pair for a in self.agents for pair in a.subscriptions]
+        with TakeLoop(self.nodes[0].context, pairs) as take:
             deadline = self._poll_all()
             next_housekeeping = time.monotonic() + self.HOUSEKEEPING_S
             while True:
                 st = self._status()
                 if st is not None:
                     return st
-                ws.clear_entities()
-                for h in handles:
-                    ws.add_subscription(h)
-                ws.wait(int(self._timeout(deadline) * 1e9))
-                for ptr in ws.get_ready_entities("subscription"):
-                    h, msg_type, raw, handler = by_ptr[ptr]
-                    while True:
-                        taken = h.take_message(msg_type, raw)
-                        if taken is None:
-                            break
-                        handler(taken[0])
+                take.wait(self._timeout(deadline))
                 deadline = self._poll_all()
                 now = time.monotonic()
                 if now >= next_housekeeping:
@@ -149,10 +128,11 @@ class LockstepLoop:
 
 
 class TakeLoop:
-    """One persistent rcl wait set over ``(subscription, handler)`` pairs, for a loop of one's own
-    (the client library's controller): :meth:`wait` blocks until a message is ready (or
-    ``timeout_s``), then takes every ready message and calls its handler with it (CDR bytes for a
-    raw subscription, else the message). A context manager: the handles are held while open."""
+    """One persistent rcl wait set over ``(subscription, handler)`` pairs: the ``waitset`` mode
+    of :class:`LockstepLoop` and the client library's controller. :meth:`wait` blocks until a
+    message is ready (or ``timeout_s``), then takes every ready message and calls its handler
+    with it (CDR bytes for a raw subscription, else the message). A context manager: the
+    handles are held while open."""
 
     def __init__(self, context, pairs):
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -160,11 +140,15 @@ class TakeLoop:
         self._stack = ExitStack()
         self._handles = []
         self._by_ptr = {}
-        for sub, handler in pairs:
-            self._stack.enter_context(sub.handle)
-            self._handles.append(sub.handle)
-            self._by_ptr[sub.handle.pointer] = (sub.handle, sub.msg_type, sub.raw, handler)
-        self._stack.enter_context(context.handle)
+        try:
+            for sub, handler in pairs:
+                self._stack.enter_context(sub.handle)
+                self._handles.append(sub.handle)
+                self._by_ptr[sub.handle.pointer] = (sub.handle, sub.msg_type, sub.raw, handler)
+            self._stack.enter_context(context.handle)
+        except BaseException:  # the handles held so far are released
+            self._stack.close()
+            raise
         self._ws = _rclpy.WaitSet(len(self._handles), 0, 0, 0, 0, 0, context.handle)
 
     def wait(self, timeout_s: float) -> int:
