@@ -283,12 +283,13 @@ class ParticipantNode(Node):
         consumer units in other processes plus one (the recorder); a consumer in this process
         takes the topic from the bus, not through a subscription. Called once the output
         publishers exist."""
-        needs = []
+        needs = None
         bus = self.participant.bus
 
         def ready() -> bool:
-            if not needs:
-                needs.extend((p, 1) for p in self._human_pubs)
+            nonlocal needs
+            if needs is None:
+                needs = [(p, 1) for p in self._human_pubs]
                 ports = T.port_table(self.units)
                 for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
                     if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
