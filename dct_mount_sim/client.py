@@ -235,13 +235,12 @@ class Controller:
             subs.append((node.create_subscription(DiagnosticArray, T.STATUS_TOPIC, on_status, T.status_qos()),
                          on_status))
             pubs = [node.create_publisher(JointState, ot.topic, qos) for ot in self._out_topics]
-            codecs = [cdr.JointStateCodec(ot.names, (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size))
-                      for ot in self._out_topics]
+            codecs = [cdr.PortCodec(ot.names, ot.field, ot.size) for ot in self._out_topics]
 
             def publish(k, vecs):
                 ns = k * self.h_ns
-                for ot, pub, codec, v in zip(self._out_topics, pubs, codecs, vecs, strict=True):
-                    pub.publish(codec.encode(ns, v) if ot.field == "position" else codec.encode(ns, (), (), v))
+                for pub, codec, v in zip(pubs, codecs, vecs, strict=True):
+                    pub.publish(codec.encode_vector(ns, v))
 
             # 1. wait until sim_clock and every consumer (recorder included) have matched
             t0 = time.monotonic()

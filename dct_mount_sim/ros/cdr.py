@@ -102,6 +102,24 @@ class JointStateCodec:
         return bytes(buf)
 
 
+class PortCodec(JointStateCodec):
+    """The codec of one port topic as the node set writes it: ``names`` and one float64 vector of
+    ``size`` values in ``field`` (``"position"``, else ``effort``), the other arrays empty."""
+
+    def __init__(self, names, field: str, size: int):
+        self.which = 0 if field == "position" else 2
+        super().__init__(names, (size, 0, 0) if self.which == 0 else (0, 0, size))
+
+    def encode_vector(self, ns: int, vec) -> bytes:
+        """Bytes of the message stamped ``ns`` carrying ``vec``."""
+        return self.encode(ns, vec) if self.which == 0 else self.encode(ns, (), (), vec)
+
+    def decode_vector(self, data: bytes):
+        """``(stamp ns, vector)`` of ``data`` if it has exactly this layout, else None
+        (:meth:`JointStateCodec.decode_fast`)."""
+        return self.decode_fast(data, self.which)
+
+
 def decode_stamp(data: bytes) -> int:
     """``header.stamp`` in nanoseconds of any message that starts with a Header (or a Clock)."""
     sec, nsec = _STAMP.unpack_from(data, 4)

@@ -78,3 +78,17 @@ def test_fast_decode_only_accepts_its_own_layout():
     other = cdr.JointStateCodec(("c1", "c2"), (0, 0, 2)).encode(42, (), (), v)
     assert c.decode_fast(other, 2) is None
     assert cdr.JointStateCodec((), (3, 0, 0)).decode_fast(cdr.JointStateCodec((), (2, 0, 0)).encode(1, v), 0) is None
+
+
+def test_port_codec_writes_the_vector_in_its_field():
+    from dct_mount_sim.ros import cdr
+
+    v = np.array([0.25, -3.0, 7.5])
+    pos = cdr.PortCodec((), "position", 3)
+    eff = cdr.PortCodec(("a", "b", "c"), "effort", 3)
+    assert pos.encode_vector(11, v) == cdr.JointStateCodec((), (3, 0, 0)).encode(11, v)
+    assert eff.encode_vector(11, v) == cdr.JointStateCodec(("a", "b", "c"), (0, 0, 3)).encode(11, (), (), v)
+    for codec in (pos, eff):
+        ns, got = codec.decode_vector(codec.encode_vector(11, v))
+        assert ns == 11 and np.array_equal(got, v)
+    assert eff.decode_vector(pos.encode_vector(11, v)) is None

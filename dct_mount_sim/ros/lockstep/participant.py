@@ -173,11 +173,14 @@ class Participant(Agent):
 
         check_unowned(self.node, self.name, [topic for _ot, topic in self._out_topics])
         for (ot, topic), local in zip(self._out_topics, self._out_local, strict=True):
-            sizes = (ot.size, 0, 0) if ot.field == "position" else (0, 0, ot.size)
-            codec = cdr.JointStateCodec(ot.names, sizes)
             self._pubs.append((tuple(p for p, _o, _s in ot.ports),
-                               self.node.create_publisher(JointState, topic, self._qos), codec, ot.field, local))
+                               self.node.create_publisher(JointState, topic, self._qos),
+                               cdr.PortCodec(ot.names, ot.field, ot.size), local))
         self._progress_pub = self.node.create_publisher(JointState, T.PROGRESS_TOPIC, T.progress_qos())
+
+    def output_publishers(self) -> list:
+        """``(ports carried, publisher)`` of each output topic (empty before :meth:`open_outputs`)."""
+        return [(ports, pub) for ports, pub, _codec, _local in self._pubs]
 
     # messages --------------------------------------------------------------------------------
     def _make_topic_handler(self, i: int):
@@ -187,11 +190,10 @@ class Participant(Agent):
         field, size, producer = ot.field, ot.size, ot.unit
         slot = 2 if field == "position" else 4
         # the layout our own producers write; anything else goes through the generic decoder
-        fast = cdr.JointStateCodec(ot.names, (size, 0, 0) if field == "position" else (0, 0, size))
-        which = 0 if field == "position" else 2
+        fast = cdr.PortCodec(ot.names, field, size)
 
         def handler(data: bytes):
-            quick = fast.decode_fast(data, which)
+            quick = fast.decode_vector(data)
             if quick is not None:
                 ns, v = quick
             else:
@@ -284,9 +286,9 @@ class Participant(Agent):
 
     def _publish(self, k: int, out: dict) -> None:
         ns = k * self.h_ns
-        for ports, pub, codec, field, local in self._pubs:
+        for ports, pub, codec, local in self._pubs:
             vec = out[ports[0]] if len(ports) == 1 else np.concatenate([out[p] for p in ports])
-            data = codec.encode(ns, vec) if field == "position" else codec.encode(ns, (), (), vec)
+            data = codec.encode_vector(ns, vec)
             pub.publish(data)
             if local:  # consumers in this process: the same bytes, without the middleware
                 self.bus.deliver(local, data)

@@ -270,7 +270,7 @@ class ParticipantNode(Node):
         unacked = []
         # the lockstep outputs as well: the last stamp of a recorded command topic has no
         # consumer but the recorder, and the end of the run does not wait for it
-        for pub in self._human_pubs + [pb for _n, pb, _c, _f, _l in self.participant._pubs]:
+        for pub in self._human_pubs + [pb for _n, pb in self.participant.output_publishers()]:
             left = deadline - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
                 unacked.append(pub.topic_name)
@@ -298,7 +298,7 @@ class ParticipantNode(Node):
                     consumers = {u for u, un in self.units.items() for s in un.inputs
                                  if s.name in carried and ports[s.name] == ot
                                  and not (bus is not None and bus.is_local(u))}
-                    pub = next(pb for names, pb, _c, _f, _l in self.participant._pubs if names[0] == ot.ports[0][0])
+                    pub = next(pb for names, pb in self.participant.output_publishers() if names[0] == ot.ports[0][0])
                     needs.append((pub, len(consumers) + 1))
             return all(p.get_subscription_count() >= n for p, n in needs)
 
