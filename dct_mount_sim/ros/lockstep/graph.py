@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import time
+import weakref
 
 from .errors import DomainConflict
 
@@ -30,9 +31,10 @@ DISCOVERY_SETTLE_S = 0.5
 was created (``node._created_monotonic``), so that discovery of an earlier node set has happened."""
 
 
-_FIRST_CREATED: dict[int, float] = {}
-"""id(context) -> creation time of the first node of that context that settled (the nodes of one
-process share one DDS participant: its discovery started with the first of them)."""
+_FIRST_CREATED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""context -> creation time of the first node of that context that settled (the nodes of one
+process share one DDS participant: its discovery started with the first of them). Weak keys: an
+entry goes with its context, so a later context never inherits it."""
 
 
 def settle_discovery(node) -> None:
@@ -40,7 +42,7 @@ def settle_discovery(node) -> None:
     ``_created_monotonic``): the nodes of a process group wait 0.5 s in all, not 0.5 s each."""
     created = getattr(node, "_created_monotonic", None)
     if created is not None:
-        created = _FIRST_CREATED.setdefault(id(getattr(node, "context", None)), created)
+        created = _FIRST_CREATED.setdefault(node.context, created)
         left = created + DISCOVERY_SETTLE_S - time.monotonic()
         if left > 0:
             time.sleep(left)
