@@ -362,10 +362,8 @@ def resolve(spec) -> Resolved:
     build the units and check what needs them (topology, the comfort node's rate, the output
     budget of results and bag); LaunchError with the backend's one-line message."""
     try:
-        be = B.get_backend(spec.backend)
-        config, units = B.load(be, spec.scenario, spec.overrides, spec.no_mount, spec.vehicle_config, spec.h_comm_s)
-        B.check_topology(units)
-        ticks = B.n_ticks(config, be)
+        be, config, units, ticks = B.load_run(spec.backend, spec.scenario, spec.overrides, spec.no_mount,
+                                              spec.vehicle_config, spec.h_comm_s)
     except B.BackendError as exc:
         raise LaunchError(str(exc)) from None
     if spec.comfort:

@@ -97,6 +97,16 @@ def load(backend: Backend, scenario: str, overrides=(), no_mount: bool = False,
     return config, _units_of(backend, config)
 
 
+def load_run(backend_name: str, scenario: str, overrides=(), no_mount: bool = False, vehicle_config: str = "",
+             h_comm_s: float = 0.0):
+    """``(backend, config, units, n_ticks)`` of one run: :func:`load` with the backend named
+    ``backend_name``, the topology checked (:func:`check_topology`). BackendError on bad input."""
+    be = get_backend(backend_name)
+    config, units = load(be, scenario, overrides, no_mount, vehicle_config, h_comm_s)
+    check_topology(units)
+    return be, config, units, n_ticks(config, be)
+
+
 def _units_of(backend: Backend, config) -> dict:
     """The backend's units for a loaded ``config`` (its exchange step validated first)."""
     h_ns(config)  # validates

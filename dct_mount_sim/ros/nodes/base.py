@@ -104,10 +104,8 @@ def load_backend(v: dict):
     try:
         if v["config_file"]:
             return B.load_resolved(v["config_file"])
-        be = B.get_backend(v["backend"])
-        config, units = B.load(be, v["scenario"], v["set"], v["no_mount"], v["vehicle_config"], v["h_comm_s"])
-        B.check_topology(units)
-        n = B.n_ticks(config, be)
+        _be, config, units, n = B.load_run(v["backend"], v["scenario"], v["set"], v["no_mount"],
+                                           v["vehicle_config"], v["h_comm_s"])
     except B.BackendError as exc:
         raise ParamError(str(exc)) from None
     return config, units, n
