@@ -190,14 +190,20 @@ class Controller:
 
             def on_input(i, ot):
                 slot = 2 if ot.field == "position" else 4
+                fast = cdr.PortCodec(ot.names, ot.field, ot.size)  # the layout the node set writes
 
                 def cb(data: bytes):
-                    try:
-                        decoded = cdr.decode_joint_state(data)
-                    except (ValueError, IndexError, UnicodeDecodeError) as exc:
-                        self._fail(f"{self.unit}: malformed JointState on {ot.topic} (from {ot.unit}): {exc}")
-                        return
-                    k, rem = divmod(decoded[0], self.h_ns)
+                    quick = fast.decode_vector(data)
+                    if quick is not None:
+                        ns, v = quick
+                    else:
+                        try:
+                            decoded = cdr.decode_joint_state(data)
+                        except (ValueError, IndexError, UnicodeDecodeError) as exc:
+                            self._fail(f"{self.unit}: malformed JointState on {ot.topic} (from {ot.unit}): {exc}")
+                            return
+                        ns, v = decoded[0], decoded[slot]
+                    k, rem = divmod(ns, self.h_ns)
                     if rem:
                         self._fail(f"{self.unit}: message on {ot.topic} (from {ot.unit}) has stamp not a multiple "
                                    f"of h_comm_s = {self.h_ns} ns")
@@ -205,7 +211,6 @@ class Controller:
                         self._fail(f"{self.unit}: dropped tick on {ot.topic} (from {ot.unit}): got stamp of tick "
                                    f"{k}, expected {nxt[i]}")
                     elif k == nxt[i]:
-                        v = decoded[slot]
                         if v.shape != (ot.size,):
                             self._fail(f"{self.unit}: message on {ot.topic} (from {ot.unit}) has {v.size} values "
                                        f"in '{ot.field}', expected {ot.size}")
