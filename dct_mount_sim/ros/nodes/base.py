@@ -349,12 +349,12 @@ def run_main(factories, args=None, what: str = "") -> int:
     nodes = []
     code = 0
     # the intra-process path between the participants of this process (lockstep.intra)
-    bus = L.LocalBus(getattr(f, "UNIT", "") for f in factories if isinstance(f, type)
-                     and issubclass(f, ParticipantNode))
+    takes_bus = [isinstance(f, type) and issubclass(f, ParticipantNode) for f in factories]
+    bus = L.LocalBus(f.UNIT for f, p in zip(factories, takes_bus, strict=True) if p)
     try:
         try:
-            for f in factories:
-                nodes.append(f(bus=bus) if isinstance(f, type) and issubclass(f, ParticipantNode) else f())
+            for f, p in zip(factories, takes_bus, strict=True):
+                nodes.append(f(bus=bus) if p else f())
         except ParamError as exc:
             print(f"{what or 'node'}: {exc}", file=sys.stderr, flush=True)
             return L.EXIT_CONFIG
