@@ -168,6 +168,13 @@ def _describe_exit(code: int) -> str:
     return f"exit code {code}"
 
 
+def _proc_stat(pid) -> list[str]:
+    """The fields of ``/proc/<pid>/stat`` after the command name: ``[0]`` the state, ``[11]`` /
+    ``[12]`` user / system CPU, ``[19]`` the start time (clock ticks). OSError without ``/proc``."""
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().rsplit(")", 1)[1].split()
+
+
 @dataclass
 class _Child:
     name: str
@@ -185,8 +192,7 @@ class _Child:
 
     def sample_cpu(self) -> None:
         try:
-            with open(f"/proc/{self.proc.pid}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
+            fields = _proc_stat(self.proc.pid)
             self.cpu_s = (int(fields[11]) + int(fields[12])) / _CLK_TCK
             state = fields[0]
         except (OSError, IndexError, ValueError):
@@ -202,8 +208,7 @@ class _Child:
     def is_stopped(self) -> bool:
         """The process is stopped now (state T in /proc)."""
         try:
-            with open(f"/proc/{self.proc.pid}/stat") as f:
-                return f.read().rsplit(")", 1)[1].split()[0] in ("T", "t")
+            return _proc_stat(self.proc.pid)[0] in ("T", "t")
         except (OSError, IndexError):
             return False
 
@@ -457,8 +462,7 @@ def process_start_monotonic() -> float:
     global _PROCESS_START
     if _PROCESS_START is None:
         try:
-            with open("/proc/self/stat") as f:
-                start_ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+            start_ticks = int(_proc_stat("self")[19])
             boot_now = time.clock_gettime(time.CLOCK_BOOTTIME)
             _PROCESS_START = time.monotonic() - (boot_now - start_ticks / _CLK_TCK)
         except (OSError, IndexError, ValueError, AttributeError):
