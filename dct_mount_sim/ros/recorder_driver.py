@@ -208,9 +208,9 @@ def main(args=None) -> int:
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.signals import SignalHandlerOptions
 
-    from dct_mount_sim.recording.errors import BagError, BagWriteError
+    from dct_mount_sim.recording.errors import BagError
 
-    from .recorder_node import EXIT_WRITE_FAILED, Recorder
+    from .recorder_node import Recorder, bag_error_status, close_node
 
     stop = StopRequest()
     stop.install()
@@ -230,21 +230,11 @@ def main(args=None) -> int:
         stop.deferred = True
         try:
             run(node, stop, follow)
-        except BagWriteError as exc:  # disk full / file-size limit: one line, the launcher reindexes
-            print(f"recorder: {exc}", file=sys.stderr)
-            rc = EXIT_WRITE_FAILED
         except BagError as exc:
-            print(f"recorder: {exc}", file=sys.stderr)
-            rc = 1
+            rc = bag_error_status(exc)
     finally:
         if node is not None:
-            try:
-                node.close()
-                if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
-                    print(f"recorder: {node.writer.write_error}", file=sys.stderr)
-                    rc = EXIT_WRITE_FAILED
-            finally:
-                node.destroy_node()
+            rc = close_node(node, rc)
         rclpy.try_shutdown()
     return rc
 

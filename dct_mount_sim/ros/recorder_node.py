@@ -318,6 +318,28 @@ def drain(executor, node: Recorder, max_s: float = 1.0) -> None:
         idle = idle + 1 if node.writer.message_count == before else 0
 
 
+def bag_error_status(exc: BagError) -> int:
+    """Print ``exc`` as the recorder's one line on stderr and return the exit status:
+    :data:`EXIT_WRITE_FAILED` for a refused write (disk full, file-size limit: the launcher
+    reindexes the bag), 1 for any other bag error."""
+    print(f"recorder: {exc}", file=sys.stderr)
+    return EXIT_WRITE_FAILED if isinstance(exc, BagWriteError) else 1
+
+
+def close_node(node: Recorder, rc: int) -> int:
+    """Finish the bag and destroy the node at the end of a recorder process; returns ``rc``, or
+    :data:`EXIT_WRITE_FAILED` (with its line) when ``rc`` was 0 and the disk refused the bag's
+    end. A failure to finish the bag propagates, after the node is destroyed."""
+    try:
+        node.close()
+        if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
+            print(f"recorder: {node.writer.write_error}", file=sys.stderr)
+            rc = EXIT_WRITE_FAILED
+    finally:
+        node.destroy_node()
+    return rc
+
+
 def main(args: list[str] | None = None) -> int:
     """Console entry point: record until SIGINT/SIGTERM or ROS shutdown.
 
@@ -329,7 +351,8 @@ def main(args: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on a clean stop, 1 on bad parameters or a bag error.
+        0 on a clean stop, 1 on bad parameters or a bag error, :data:`EXIT_WRITE_FAILED` (3)
+        when the disk refused a write.
     """
     from rclpy.signals import SignalHandlerOptions
 
@@ -353,22 +376,12 @@ def main(args: list[str] | None = None) -> int:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         drain(executor, node)
-    except BagWriteError as exc:  # disk full / file-size limit: one line, the launcher reindexes
-        print(f"recorder: {exc}", file=sys.stderr)
-        rc = EXIT_WRITE_FAILED
     except BagError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        rc = 1
+        rc = bag_error_status(exc)
     finally:
         try:
             if node is not None:
-                try:
-                    node.close()  # a failure to finish the bag propagates, after the cleanup below
-                    if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
-                        print(f"recorder: {node.writer.write_error}", file=sys.stderr)
-                        rc = EXIT_WRITE_FAILED
-                finally:
-                    node.destroy_node()
+                rc = close_node(node, rc)
         finally:
             rclpy.try_shutdown()
             for s, h in previous.items():
