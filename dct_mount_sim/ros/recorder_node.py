@@ -234,13 +234,17 @@ class Recorder(Node):
                 self.get_logger().error(f"cannot record {topic}: {exc}")
                 self._types[topic] = ""  # give up on it, do not retry
 
-    def _offered_qos(self, topic: str) -> list[dict]:
+    def _publisher_qos(self, topic: str) -> list[dict]:
+        """QoS profiles offered by the publishers of ``topic`` seen now (none when the graph is
+        unavailable, e.g. during shutdown)."""
         try:
             infos = self.get_publishers_info_by_topic(topic)
         except Exception:  # noqa: BLE001 - graph unavailable during shutdown
             infos = []
-        profiles = [qos_to_dict(i.qos_profile) for i in infos]
-        return profiles or [qos_to_dict(subscription_qos(topic))]
+        return [qos_to_dict(i.qos_profile) for i in infos]
+
+    def _offered_qos(self, topic: str) -> list[dict]:
+        return self._publisher_qos(topic) or [qos_to_dict(subscription_qos(topic))]
 
     # ------------------------------------------------------------- callback
     def _on_message(self, topic: str, data: bytes, info) -> None:
@@ -279,12 +283,8 @@ class Recorder(Node):
             try:
                 for topic, type_name in self._types.items():
                     if type_name and topic not in self._added:
-                        try:
-                            infos = self.get_publishers_info_by_topic(topic)
-                        except Exception:  # noqa: BLE001 - context already shut down
-                            infos = []
-                        if infos:
-                            offered = [qos_to_dict(i.qos_profile) for i in infos]
+                        offered = self._publisher_qos(topic)
+                        if offered:
                             self.writer.add_topic(topic, type_name, offered)
                             self._added.add(topic)
             finally:
