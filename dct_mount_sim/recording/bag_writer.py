@@ -150,7 +150,7 @@ class BagWriter:
             self._index_spool = index_spool.install(self._storage)
         except (RuntimeError, OSError) as exc:
             self._closed = True
-            self._bag.abort()
+            self._abort()
             raise BagError(f"bag {str(self.path)!r}: {exc}") from None
         self._close_at_exit = close_at_exit
         if close_at_exit:
@@ -285,8 +285,7 @@ class BagWriter:
             try:
                 self._bag.write(rec.connection, log_time_ns, serialized_cdr_bytes)
             except OSError as exc:  # disk full (ENOSPC), file-size limit (EFBIG), I/O error
-                self.write_error = self._describe_write_error(exc)
-                raise BagWriteError(self.write_error) from None
+                raise self._refuse(exc) from None
             rec.message_count += 1
             self._count += 1
 
@@ -316,8 +315,7 @@ class BagWriter:
                     self._storage.close_chunk()
                 self._storage.bio.flush()
             except OSError as exc:
-                self.write_error = self._describe_write_error(exc)
-                raise BagWriteError(self.write_error) from None
+                raise self._refuse(exc) from None
 
     def metadata(self) -> dict:
         """The ``metadata.yaml`` document ``rosbags`` wrote at :meth:`close`.
@@ -355,7 +353,7 @@ class BagWriter:
                         _fsync(self.metadata_path)
                         return
                     except OSError as exc:
-                        self.write_error = self._describe_write_error(exc)
+                        self._refuse(exc)
                 self._abort()
             finally:
                 self._index_spool.close()
@@ -375,25 +373,21 @@ class BagWriter:
 
     # ------------------------------------------------------------ internals
     def _abort(self) -> None:
-        """Close the file as it is (the disk refused a write: what is buffered cannot go)."""
-        storage, self._bag.storage = self._bag.storage, None
-        if storage is None:
-            return
-        bio = storage.bio
-        with contextlib.suppress(OSError, ValueError):
-            bio.flush()
-        with contextlib.suppress(OSError, ValueError):
-            bio.close()
-        if not bio.closed:  # a buffered file whose flush failed stays open: close its descriptor
-            with contextlib.suppress(OSError, ValueError):
-                os.close(bio.fileno())
+        """Close the file as it is, without summary (``rosbags``' ``Writer.abort``; idempotent).
+        After a refused write the buffered file's last flush fails again: it still closes its
+        descriptor, and what it held cannot go."""
+        with contextlib.suppress(OSError):
+            self._bag.abort()
 
-    def _describe_write_error(self, exc: OSError) -> str:
+    def _refuse(self, exc: OSError) -> BagWriteError:
+        """Record the disk's refusal ``exc`` as :attr:`write_error` (one line naming the disk);
+        returns the error to raise."""
         where = self.path.resolve()
         while not os.path.ismount(where) and where != where.parent:
             where = where.parent
-        return (f"bag {str(self.path)!r}: writing failed on the disk mounted at {where} "
-                f"({exc.strerror or exc}) after {self._count} message(s); recording stopped")
+        self.write_error = (f"bag {str(self.path)!r}: writing failed on the disk mounted at {where} "
+                            f"({exc.strerror or exc}) after {self._count} message(s); recording stopped")
+        return BagWriteError(self.write_error)
 
     def _check_open(self) -> None:
         if self._closed:
