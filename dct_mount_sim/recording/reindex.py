@@ -28,7 +28,7 @@ from pathlib import Path
 import yaml
 from mcap.records import Channel, Message, Schema
 
-from ..atomic import write_text_atomic as _write_text_atomic
+from ..atomic import write_text_atomic
 from . import mcap_scan
 from .bag_writer import ROSBAG2_VERSION, BagWriter
 from .errors import BagError
@@ -50,11 +50,6 @@ _YamlDumper.add_representer(
 def dump_yaml(doc) -> str:
     """YAML text in block style, key order kept, ``~`` for null."""
     return yaml.dump(doc, Dumper=_YamlDumper, sort_keys=False, default_flow_style=False, allow_unicode=True)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """``metadata.yaml``: atomic, and forced to the disk (``fsync``)."""
-    _write_text_atomic(path, text, fsync=True)
 
 
 @dataclass
@@ -133,9 +128,9 @@ def _mcap_files(bag: Path) -> list[Path]:
     return files
 
 
-def _rebuild_file(src: Path, work: Path) -> tuple[FileReport, dict]:
-    """Write the recoverable content of ``src`` to ``work/recovered.mcap`` (``rosbags`` names
-    the file after its folder); returns the report and the new file's metadata document."""
+def _rebuild_file(src: Path, work: Path) -> tuple[FileReport, dict, Path]:
+    """Write the recoverable content of ``src`` to a new bag in the folder ``work``; returns the
+    report, the new bag's metadata document and its MCAP file."""
     writer = BagWriter(work, close_at_exit=False)
     schemas: dict[int, Schema] = {}
     channels: dict[int, str] = {}
@@ -174,7 +169,7 @@ def _rebuild_file(src: Path, work: Path) -> tuple[FileReport, dict]:
     report.chunks = len(scan.chunks)
     report.damaged_chunks = [c for c in scan.chunks if c.error is not None]
     report.was_finished = not scan.cut
-    return report, writer.metadata()
+    return report, writer.metadata(), writer.mcap_path
 
 
 @dataclass
@@ -383,11 +378,10 @@ def reindex(path, mode: str = "auto") -> ReindexReport:
             work = work_root / str(k) / "recovered"
             try:
                 if mode == "copy" or (mode == "auto" and _room_for_copy(src)):
-                    rep, doc = _rebuild_file(src, work)
+                    rep, doc, rebuilt = _rebuild_file(src, work)
                     rep.original = _aside(src)
                     src.rename(rep.original)
-                    writer_file = work / "recovered.mcap"
-                    writer_file.rename(src)
+                    rebuilt.rename(src)
                 else:
                     rep, doc = _repair_in_place(src)
             except OSError as exc:
@@ -406,7 +400,7 @@ def reindex(path, mode: str = "auto") -> ReindexReport:
         try:
             if meta.exists():
                 meta.rename(_aside(meta))
-            write_text_atomic(meta, dump_yaml({"rosbag2_bagfile_information": merged}))
+            write_text_atomic(meta, dump_yaml({"rosbag2_bagfile_information": merged}), fsync=True)
         except OSError as exc:
             raise BagError(f"bag {str(bag)!r}: cannot write metadata.yaml ({exc.strerror or exc})") from None
         report.metadata_path = meta
