@@ -54,11 +54,6 @@ class TypeName:
         """``pkg/msg/Type`` form (MCAP schema name, rosbag2 topic type)."""
         return f"{self.package}/{self.namespace}/{self.name}"
 
-    @property
-    def short(self) -> str:
-        """``pkg/Type`` form (used in ``.msg`` fields and ``MSG:`` separator lines)."""
-        return f"{self.package}/{self.name}"
-
 
 def parse_type_name(type_name: str) -> TypeName:
     """Parse ``pkg/msg/Type`` or ``pkg/Type`` into a :class:`TypeName`.
