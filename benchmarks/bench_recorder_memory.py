@@ -35,17 +35,14 @@ def rss_anon_mib() -> float:
 
 
 def child(variant: str, minutes: list[float], topics: int, bundle_values: int, flush_ticks: int) -> None:
+    from bench_bag_writer import messages  # this folder is the script's: first on sys.path
+
     from dct_mount_sim.recording import index_spool
     from dct_mount_sim.recording.bag_writer import BagWriter
-    from dct_mount_sim.ros import cdr
 
     if variant == "list":
         index_spool.install = lambda storage: index_spool.ChunkIndexSpool()  # leave the library's list
-    msgs = []
-    for i in range(topics):
-        size = bundle_values if i % 2 == 0 else 3
-        codec = cdr.JointStateCodec((), (size, 0, 0))
-        msgs.append((f"/bench/topic_{i}", codec.encode(0, [0.5] * size)))
+    msgs = messages(topics, bundle_values)
     marks = [int(m * 60_000) for m in minutes]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
