@@ -68,6 +68,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     """Drain loop until ``stop``; publishes progress on :data:`topics.PROGRESS_TOPIC`."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.time import Time
     from sensor_msgs.msg import JointState
 
     executor = SingleThreadedExecutor(context=node.context)
@@ -83,10 +84,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     progress.publish(codec.encode(0))  # present: sim_clock may grant tick 0
     sent_ns, sent_wall = 0, time.monotonic()
     last_data_wall = time.monotonic()  # end of the last wake that took a followed or node-stamped message
-    subs = list(node.subscriptions)
     next_housekeeping = time.monotonic()
     clock = node.get_clock()
-    from rclpy.time import Time
 
     def is_time_source(s) -> bool:  # the node's own TimeSource /clock subscription (not raw)
         return s.topic_name == "/clock" and not s.raw
