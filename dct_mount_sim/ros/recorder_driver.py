@@ -68,6 +68,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     """Drain loop until ``stop``; publishes progress on :data:`topics.PROGRESS_TOPIC`."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.time import Time
     from sensor_msgs.msg import JointState
 
     executor = SingleThreadedExecutor(context=node.context)
@@ -83,10 +84,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
     progress.publish(codec.encode(0))  # present: sim_clock may grant tick 0
     sent_ns, sent_wall = 0, time.monotonic()
     last_data_wall = time.monotonic()  # end of the last wake that took a followed or node-stamped message
-    subs = list(node.subscriptions)
     next_housekeeping = time.monotonic()
     clock = node.get_clock()
-    from rclpy.time import Time
 
     def is_time_source(s) -> bool:  # the node's own TimeSource /clock subscription (not raw)
         return s.topic_name == "/clock" and not s.raw
@@ -208,9 +207,9 @@ def main(args=None) -> int:
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.signals import SignalHandlerOptions
 
-    from dct_mount_sim.recording.errors import BagError, BagWriteError
+    from dct_mount_sim.recording.errors import BagError
 
-    from .recorder_node import EXIT_WRITE_FAILED, Recorder
+    from .recorder_node import Recorder, bag_error_status, close_node
 
     stop = StopRequest()
     stop.install()
@@ -230,21 +229,11 @@ def main(args=None) -> int:
         stop.deferred = True
         try:
             run(node, stop, follow)
-        except BagWriteError as exc:  # disk full / file-size limit: one line, the launcher reindexes
-            print(f"recorder: {exc}", file=sys.stderr)
-            rc = EXIT_WRITE_FAILED
         except BagError as exc:
-            print(f"recorder: {exc}", file=sys.stderr)
-            rc = 1
+            rc = bag_error_status(exc)
     finally:
         if node is not None:
-            try:
-                node.close()
-                if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
-                    print(f"recorder: {node.writer.write_error}", file=sys.stderr)
-                    rc = EXIT_WRITE_FAILED
-            finally:
-                node.destroy_node()
+            rc = close_node(node, rc)
         rclpy.try_shutdown()
     return rc
 

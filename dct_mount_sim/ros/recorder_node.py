@@ -234,13 +234,17 @@ class Recorder(Node):
                 self.get_logger().error(f"cannot record {topic}: {exc}")
                 self._types[topic] = ""  # give up on it, do not retry
 
-    def _offered_qos(self, topic: str) -> list[dict]:
+    def _publisher_qos(self, topic: str) -> list[dict]:
+        """QoS profiles offered by the publishers of ``topic`` seen now (none when the graph is
+        unavailable, e.g. during shutdown)."""
         try:
             infos = self.get_publishers_info_by_topic(topic)
         except Exception:  # noqa: BLE001 - graph unavailable during shutdown
             infos = []
-        profiles = [qos_to_dict(i.qos_profile) for i in infos]
-        return profiles or [qos_to_dict(subscription_qos(topic))]
+        return [qos_to_dict(i.qos_profile) for i in infos]
+
+    def _offered_qos(self, topic: str) -> list[dict]:
+        return self._publisher_qos(topic) or [qos_to_dict(subscription_qos(topic))]
 
     # ------------------------------------------------------------- callback
     def _on_message(self, topic: str, data: bytes, info) -> None:
@@ -279,12 +283,8 @@ class Recorder(Node):
             try:
                 for topic, type_name in self._types.items():
                     if type_name and topic not in self._added:
-                        try:
-                            infos = self.get_publishers_info_by_topic(topic)
-                        except Exception:  # noqa: BLE001 - context already shut down
-                            infos = []
-                        if infos:
-                            offered = [qos_to_dict(i.qos_profile) for i in infos]
+                        offered = self._publisher_qos(topic)
+                        if offered:
                             self.writer.add_topic(topic, type_name, offered)
                             self._added.add(topic)
             finally:
@@ -318,6 +318,28 @@ def drain(executor, node: Recorder, max_s: float = 1.0) -> None:
         idle = idle + 1 if node.writer.message_count == before else 0
 
 
+def bag_error_status(exc: BagError) -> int:
+    """Print ``exc`` as the recorder's one line on stderr and return the exit status:
+    :data:`EXIT_WRITE_FAILED` for a refused write (disk full, file-size limit: the launcher
+    reindexes the bag), 1 for any other bag error."""
+    print(f"recorder: {exc}", file=sys.stderr)
+    return EXIT_WRITE_FAILED if isinstance(exc, BagWriteError) else 1
+
+
+def close_node(node: Recorder, rc: int) -> int:
+    """Finish the bag and destroy the node at the end of a recorder process; returns ``rc``, or
+    :data:`EXIT_WRITE_FAILED` (with its line) when ``rc`` was 0 and the disk refused the bag's
+    end. A failure to finish the bag propagates, after the node is destroyed."""
+    try:
+        node.close()
+        if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
+            print(f"recorder: {node.writer.write_error}", file=sys.stderr)
+            rc = EXIT_WRITE_FAILED
+    finally:
+        node.destroy_node()
+    return rc
+
+
 def main(args: list[str] | None = None) -> int:
     """Console entry point: record until SIGINT/SIGTERM or ROS shutdown.
 
@@ -329,7 +351,8 @@ def main(args: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on a clean stop, 1 on bad parameters or a bag error.
+        0 on a clean stop, 1 on bad parameters or a bag error, :data:`EXIT_WRITE_FAILED` (3)
+        when the disk refused a write.
     """
     from rclpy.signals import SignalHandlerOptions
 
@@ -353,22 +376,12 @@ def main(args: list[str] | None = None) -> int:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         drain(executor, node)
-    except BagWriteError as exc:  # disk full / file-size limit: one line, the launcher reindexes
-        print(f"recorder: {exc}", file=sys.stderr)
-        rc = EXIT_WRITE_FAILED
     except BagError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        rc = 1
+        rc = bag_error_status(exc)
     finally:
         try:
             if node is not None:
-                try:
-                    node.close()  # a failure to finish the bag propagates, after the cleanup below
-                    if node.writer.write_error is not None and rc == 0:  # the disk refused the summary
-                        print(f"recorder: {node.writer.write_error}", file=sys.stderr)
-                        rc = EXIT_WRITE_FAILED
-                finally:
-                    node.destroy_node()
+                rc = close_node(node, rc)
         finally:
             rclpy.try_shutdown()
             for s, h in previous.items():
