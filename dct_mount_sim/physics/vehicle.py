@@ -167,36 +167,31 @@ def external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def mount_vehicle_accel(x, o, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dx, do):
-    """Derivative ``dx[do:do + 17]`` of the mount/body states ``x[o:o + 17]`` (the solver
-    kernels' form of :func:`mount_vehicle_deriv`, no array views); returns the body
-    acceleration [m/s^2]. ``w`` (6,) is scratch."""
+def _net_drive_force(x, o, t_hs, vp, dx, do):
+    """Drive force minus road load on the body [N] from the mount / body states ``x[o:o + 17]``;
+    writes ``dX_v/dt`` and (slip tyre) the wheel and slip derivatives into ``dx[do:do + 17]``."""
     v = x[o + 13]
     f_load, _ = road_load(v, vp)
     dx[do + 12] = v
-    f_drive = drive_force(x, o, t_hs, vp, dx, do)
-    if vp[V_RIGID] > 0.5:
-        a_v = (f_drive - f_load) / (vp[V_MBODY] + vp[V_MPT])
-        for k in range(12):
-            dx[do + k] = 0.0
-        dx[do + 13] = a_v
-        rigid_wheel_rates(v, a_v, vp, dx, do)
-        return a_v
-    external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w)
-    for r in range(6):
-        s = 0.0
-        for c in range(6):
-            s -= kk[r, c] * x[o + c] + cc[r, c] * x[o + 6 + c]
-        w[r] += s
-    # w now holds W_mount + W_ext; w[0] - f_shake_x is the mount force on the powertrain in x
-    f_mount_x = w[0] - f_shake * e_cyl[0]
-    a_v = (f_drive - f_load - f_mount_x) / vp[V_MBODY]
-    for r in range(6):
-        dx[do + r] = x[o + 6 + r]
-        s = 0.0
-        for c in range(6):
-            s += minv[r, c] * w[c]
-        dx[do + 6 + r] = s
+    return drive_force(x, o, t_hs, vp, dx, do) - f_load
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rigid_mount_rates(v, f_net, vp, dx, do):
+    """Rigid variant: ``q == 0``, body and powertrain accelerate together under ``f_net`` [N];
+    writes ``dx[do:do + 17]`` (but ``dX_v/dt`` and the slip tyre's rates) and returns ``a_v``."""
+    a_v = f_net / (vp[V_MBODY] + vp[V_MPT])
+    for k in range(12):
+        dx[do + k] = 0.0
+    dx[do + 13] = a_v
+    rigid_wheel_rates(v, a_v, vp, dx, do)
+    return a_v
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _body_rates(v, a_v, vp, dx, do):
+    """With ``dx[do + 6:do + 12]`` holding ``ddq + a_v e_x``: the relative ``ddq``, the body
+    acceleration ``a_v`` and the rigid tyre's wheel rates; returns ``a_v``."""
     dx[do + 6] -= a_v
     dx[do + 13] = a_v
     rigid_wheel_rates(v, a_v, vp, dx, do)
@@ -245,36 +240,47 @@ def mount_vehicle_fast(x, o, t_hs, m_h, f_shake, vp, mm, dx, do):
     (:func:`mount_precompute`; equal to round-off): states ``x[o:o + 17]``, derivative into
     ``dx[do:do + 17]``; returns the body acceleration [m/s^2]."""
     v = x[o + 13]
-    f_load, _ = road_load(v, vp)
-    dx[do + 12] = v
-    f_drive = drive_force(x, o, t_hs, vp, dx, do)
+    f_net = _net_drive_force(x, o, t_hs, vp, dx, do)
     if vp[V_RIGID] > 0.5:
-        a_v = (f_drive - f_load) / (vp[V_MBODY] + vp[V_MPT])
-        for k in range(12):
-            dx[do + k] = 0.0
-        dx[do + 13] = a_v
-        rigid_wheel_rates(v, a_v, vp, dx, do)
-        return a_v
+        return _rigid_mount_rates(v, f_net, vp, dx, do)
     f_mount_x = 0.0  # mount force on the powertrain in x: -(K q + C dq/dt)_x
     for c in range(12):
         f_mount_x -= mm[6, c] * x[o + c]
-    a_v = (f_drive - f_load - f_mount_x) / vp[V_MBODY]
+    a_v = (f_net - f_mount_x) / vp[V_MBODY]
     for r in range(6):
         dx[do + r] = x[o + 6 + r]
         s = f_shake * mm[r, 12] + m_h * mm[r, 13]
         for c in range(12):
             s -= mm[r, c] * x[o + c]
         dx[do + 6 + r] = s
-    dx[do + 6] -= a_v
-    dx[do + 13] = a_v
-    rigid_wheel_rates(v, a_v, vp, dx, do)
-    return a_v
+    return _body_rates(v, a_v, vp, dx, do)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def mount_vehicle_deriv(xm, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dxm):
-    """Derivative ``dxm`` (17,) of the mount/body states; returns the body acceleration [m/s^2]."""
-    return mount_vehicle_accel(xm, 0, t_hs, m_h, f_shake, vp, minv, kk, cc, e_crank, e_cyl, arm, w, dxm, 0)
+    """Derivative ``dxm`` (17,) of the mount/body states; returns the body acceleration [m/s^2].
+    ``w`` (6,) is scratch. The reference form of :func:`mount_vehicle_fast` (``M^-1`` applied
+    to the wrench, not premultiplied)."""
+    v = xm[13]
+    f_net = _net_drive_force(xm, 0, t_hs, vp, dxm, 0)
+    if vp[V_RIGID] > 0.5:
+        return _rigid_mount_rates(v, f_net, vp, dxm, 0)
+    external_wrench(m_h, f_shake, e_crank, e_cyl, arm, w)
+    for r in range(6):
+        s = 0.0
+        for c in range(6):
+            s -= kk[r, c] * xm[c] + cc[r, c] * xm[6 + c]
+        w[r] += s
+    # w now holds W_mount + W_ext; w[0] - f_shake_x is the mount force on the powertrain in x
+    f_mount_x = w[0] - f_shake * e_cyl[0]
+    a_v = (f_net - f_mount_x) / vp[V_MBODY]
+    for r in range(6):
+        dxm[r] = xm[6 + r]
+        s = 0.0
+        for c in range(6):
+            s += minv[r, c] * w[c]
+        dxm[6 + r] = s
+    return _body_rates(v, a_v, vp, dxm, 0)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
