@@ -112,6 +112,19 @@ def _wheel_rel_housing(x, vp, e_crank):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _jerk(x, dx, o, a_v, om_hub, alpha_hub, k10, c10, vp, kk, cc, e_crank):
+    """Body jerk [m/s^3] and half-shaft torque rate ``dT_hs/dt`` [N m/s] at the mount states
+    ``x[o:o + 17]`` with their derivative ``dx[o:o + 17]`` and the body acceleration ``a_v``,
+    from the hub speed [rad/s] and acceleration [rad/s^2] (the window-end outputs of the
+    monolithic and the mount kernels)."""
+    _, psi_d = _housing_rotation(x, o, e_crank)
+    _, psi_dd = _housing_rotation(dx, o, e_crank)
+    _, om_w, a_w = wheel_motion(x, o, dx, o, a_v, vp)
+    t_hs_dot = k10 * (om_hub - om_w + psi_d) + c10 * (alpha_hub - a_w + psi_dd)
+    return body_jerk(x[o:o + N_MV], dx[o:o + N_MV], a_v, t_hs_dot, vp, kk, cc), t_hs_dot
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _wave(wave, off, n_w, t_rel, h_comm):
     """Linear interpolation of samples ``wave[off:off + n_w]`` spread over [0, h_comm]."""
     u = t_rel / h_comm * (n_w - 1)
@@ -349,13 +362,7 @@ def _advance_monolithic(x, n_sub, h, throttle, fn1, fn2, mode, ep, mthr, mspd, m
     r = _coupled_rhs_nc(x, thr_i, thr_a, fn1, fn2, mode, ep, hc, kmax, mspd, mtq, dp, springs, st_a, st_k, inertia,
                         inv_i, sign, mt, tq, vp, e_crank, mm, k, np.int64(0))
     _store8(r, out)
-    a_v = out[0]
-    _, psi_d = _housing_rotation(x, 30, e_crank)
-    _, psi_dd = _housing_rotation(k, 30, e_crank)
-    _, om_w, a_w = wheel_motion(x, 30, k, 30, a_v, vp)
-    t_hs_dot = dp[D_K10] * (x[15 + 14] - om_w + psi_d) + dp[D_C10] * (out[7] - a_w + psi_dd)
-    out[8] = body_jerk(x[30:NX], k[30:NX], a_v, t_hs_dot, vp, kk, cc)
-    out[9] = t_hs_dot
+    out[8], out[9] = _jerk(x, k, 30, out[0], x[15 + 14], out[7], dp[D_K10], dp[D_C10], vp, kk, cc, e_crank)
     for i in range(NX):
         if not np.isfinite(x[i]):
             return False
@@ -486,13 +493,9 @@ def _advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c1
     t_hs = _half_shaft_from_hub(xm, h_comm, reaction_wave, n_w, h_comm, k10, c10, vp, e_crank)
     m_h = reaction_wave[4 * n_w - 1]
     a_v = mount_vehicle_fast(xm, 0, t_hs, m_h, shake_wave[n_w - 1], vp, mm, k, 0)
-    _, psi_d = _housing_rotation(xm, 0, e_crank)
-    _, psi_dd = _housing_rotation(k, 0, e_crank)
-    _, om_w, a_w = wheel_motion(xm, 0, k, 0, a_v, vp)
-    t_hs_dot = (k10 * (reaction_wave[2 * n_w - 1] - om_w + psi_d)
-                + c10 * (reaction_wave[3 * n_w - 1] - a_w + psi_dd))
     out[0] = a_v
-    out[1] = body_jerk(xm, k, a_v, t_hs_dot, vp, kk, cc)
+    out[1], _ = _jerk(xm, k, 0, a_v, reaction_wave[2 * n_w - 1], reaction_wave[3 * n_w - 1], k10, c10, vp, kk, cc,
+                      e_crank)
     out[2] = t_hs
     out[3] = m_h
     for i in range(n):
