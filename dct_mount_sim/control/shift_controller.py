@@ -72,7 +72,7 @@ class LaunchShiftController:
     """See module docstring. State lives in the instance (one instance per run)."""
 
     def __init__(self, params: ControllerParams, idle_rpm: float, dt_s: float, initial_gears: tuple,
-                 idle_throttle: float, base_throttle: float, active_clutch: int, firing_order: float = 2.0):
+                 idle_throttle: float, base_throttle: float, active_clutch: int, firing_order: float):
         self.p = params
         self.firing_order = firing_order
         self.history = deque(maxlen=HOLD_HISTORY)  # the last throttle commands, newest last
@@ -168,9 +168,10 @@ class LaunchShiftController:
             s = (t - p.launch_start_s) / max(p.launch_throttle_rise_s, self.dt)
             ff = p.launch_throttle_feedforward * smooth_step(s)
         if (self.phase == "launch" and self.lock_time is not None) or self.phase == "geared2":
-            # launch or shift completed: hold the throttle of the lock instant. With the clutch
-            # locked the engine speed is the vehicle's times the ratio; a speed loop would fight
-            # the shuffle mode and, holding the lock speed, close the throttle as the car speeds up
+            # launch or shift completed: hold the throttle (its mean over the last firing period
+            # at the lock, :meth:`_firing_mean`). With the clutch locked the engine speed is the
+            # vehicle's times the ratio; a speed loop would fight the shuffle mode and, holding
+            # the lock speed, close the throttle as the car speeds up
             if self.hold_phase != self.phase:  # first step of this hold
                 self.hold_throttle = self._firing_mean(m.engine_speed_rad_s)
                 self.hold_phase = self.phase
