@@ -123,6 +123,10 @@ class MountParams:
     rear: MountPointParams
 
 
+MOUNT_NAMES = ("left", "right", "rear")
+"""The mount points of :class:`MountParams` (its fields of that name), in the model's order."""
+
+
 @dataclass(frozen=True)
 class VehicleParams:
     body_mass_kg: float

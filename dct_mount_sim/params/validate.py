@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 
 from .loader import ConfigError
-from .schema import EVEN_GEARS, MAX_CLUTCH_FORCE_N, ODD_GEARS, TYRE_MODELS
+from .schema import EVEN_GEARS, MAX_CLUTCH_FORCE_N, MOUNT_NAMES, ODD_GEARS, TYRE_MODELS
 
 MOUNT_REACH_M = 1.0
 """A mount point lies on the powertrain: every coordinate within 1 m of its centre of gravity
@@ -82,7 +82,7 @@ def validate(cfg) -> None:
                            "stiffness_scale", "damping_scale"])
     if m.crank_axis not in ("x", "y"):
         raise ConfigError(f"mount.crank_axis: must be 'x' or 'y', got '{m.crank_axis}'")
-    for name in ("left", "right", "rear"):
+    for name in MOUNT_NAMES:
         mp = getattr(m, name)
         for fld in ("position_m", "orientation_rad", "stiffness_n_per_m", "damping_n_s_per_m"):
             if len(getattr(mp, fld)) != 3:
@@ -91,7 +91,7 @@ def validate(cfg) -> None:
             raise ConfigError(f"mount.{name}.stiffness_n_per_m: must be > 0, got {list(mp.stiffness_n_per_m)}")
         if min(mp.damping_n_s_per_m) < 0:
             raise ConfigError(f"mount.{name}.damping_n_s_per_m: must be >= 0, got {list(mp.damping_n_s_per_m)}")
-    for name in ("left", "right", "rear"):
+    for name in MOUNT_NAMES:
         pos = getattr(m, name).position_m
         if max(abs(x) for x in pos) > MOUNT_REACH_M:
             raise ConfigError(f"mount.{name}.position_m: each coordinate must lie within {MOUNT_REACH_M:g} m of the "

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import Config
+from ..params.schema import MOUNT_NAMES
 
-MOUNT_NAMES = ("left", "right", "rear")
 DOF_NAMES = ("X", "Y", "Z", "theta_x", "theta_y", "theta_z")
 
 
