@@ -44,12 +44,8 @@ def signal_row(mount_forces_n, mount_total_n, powertrain_q, **signals) -> dict:
         row[name] = f
     for name, q in zip(POWERTRAIN_COLUMNS, powertrain_q, strict=True):
         row[name] = q
-    try:
-        out = {k: row[k] for k in COLUMNS}
-    except KeyError:
-        out = None
-    if out is None or len(row) != len(COLUMNS):
+    if row.keys() != COLUMNS.keys():
         missing = [k for k in COLUMNS if k not in row]
         unknown = [k for k in row if k not in COLUMNS]
         raise ValueError(f"signal_row: missing columns {missing}, unknown columns {unknown}")
-    return out
+    return {k: row[k] for k in COLUMNS}
