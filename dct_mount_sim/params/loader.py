@@ -154,7 +154,7 @@ def split_assignment(text: str, option: str, error: type[Exception] = ConfigErro
                      expected: str = "KEY=VALUE") -> tuple[str, str]:
     """``KEY=REST`` of option ``option`` -> ``(KEY, REST)``; ``error`` names the option otherwise.
 
-    The one splitter of ``--set``, ``--vary``, ``--spread`` and the other ``KEY=...`` options.
+    The splitter of ``--set`` and of the studies' ``--vary`` (:mod:`dct_mount_sim.studies.keys`).
     """
     if "=" not in text:
         raise error(f"{option} {text}: expected {expected}")
