@@ -26,6 +26,10 @@ def _spec(port: str) -> PortSpec:
 
 _VS, _MF, _MT, _PT = (_spec(p) for p in ("vehicle_state", "mount_forces", "mount_total", "powertrain_state"))
 _JS, _CS, _ES = _spec("joint_states"), _spec("clutch_states"), _spec("engine_state")
+_MOUNT_FIELDS = tuple(tuple(f"{name}_{ax}" for ax in AXES) for name in MOUNT_NAMES)
+_TOTAL_FIELDS = tuple(f"force_{ax}" for ax in AXES)
+_PT_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw")
+_CRANK, _DRUM, _DISC1, _DISC2 = (JOINT_NAMES.index(n) for n in ("crank", "clutch_drum", "clutch1_disc", "clutch2_disc"))
 
 
 def tick_rows(mount_out: dict, dl_prev: dict, engine_prev: dict, ctrl_prev: dict) -> dict:
@@ -37,20 +41,14 @@ def tick_rows(mount_out: dict, dl_prev: dict, engine_prev: dict, ctrl_prev: dict
     pt = mount_out["powertrain_state"]
     speed = _JS.get(dl_prev["joint_states"], "speed")
     cs = dl_prev["clutch_states"]
-
-    def joint_speed(name):
-        return speed[JOINT_NAMES.index(name)]
-
     return signal_row(
-        [[_MF.get(mf, f"{name}_{ax}") for ax in AXES] for name in MOUNT_NAMES],
-        [_MT.get(tot, f"force_{ax}") for ax in AXES],
-        [_PT.get(pt, field) for field in ("x", "y", "z", "roll", "pitch", "yaw")],
+        [[_MF.get(mf, f) for f in fields] for fields in _MOUNT_FIELDS],
+        [_MT.get(tot, f) for f in _TOTAL_FIELDS],
+        [_PT.get(pt, f) for f in _PT_FIELDS],
         time_s=_VS.get(vs, "t"), vehicle_position_m=_VS.get(vs, "position"),
         vehicle_speed_m_s=_VS.get(vs, "speed"), vehicle_accel_m_s2=_VS.get(vs, "accel"),
-        jerk_m_s3=_VS.get(vs, "jerk"), engine_speed_rad_s=joint_speed("crank"),
-        clutch_drum_speed_rad_s=joint_speed("clutch_drum"),
-        clutch1_disc_speed_rad_s=joint_speed("clutch1_disc"),
-        clutch2_disc_speed_rad_s=joint_speed("clutch2_disc"),
+        jerk_m_s3=_VS.get(vs, "jerk"), engine_speed_rad_s=speed[_CRANK], clutch_drum_speed_rad_s=speed[_DRUM],
+        clutch1_disc_speed_rad_s=speed[_DISC1], clutch2_disc_speed_rad_s=speed[_DISC2],
         clutch1_torque_n_m=_CS.get(cs, "clutch1_torque"), clutch2_torque_n_m=_CS.get(cs, "clutch2_torque"),
         clutch1_locked=_CS.get(cs, "clutch1_locked"), clutch2_locked=_CS.get(cs, "clutch2_locked"),
         engine_torque_n_m=_ES.get(engine_prev["engine_state"], "torque") if engine_prev else float("nan"),
