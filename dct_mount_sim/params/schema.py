@@ -184,10 +184,11 @@ class InitialCondition:
 
 
 MAX_CLUTCH_FORCE_N = 20000.0
-TYRE_MODELS = ("rigid", "slip")  # vehicle.tyre_model
 """Largest clutch normal force [N] any runner applies: the driveline unit clamps a commanded force
 to 0..MAX_CLUTCH_FORCE_N (docs/users.md), and the configuration check refuses a ``controller.*_force_n``
 above it, so ``simulate`` and ``launch`` see the same forces (4.5 kN nominal clamp, ~4x margin)."""
+TYRE_MODELS = ("rigid", "slip")
+"""The values of ``vehicle.tyre_model``."""
 
 
 @dataclass(frozen=True)
