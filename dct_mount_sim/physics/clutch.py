@@ -1,8 +1,10 @@
 """Dry clutch: friction radius eq. (5), linearised Stribeck friction, eqs. (4) and (6).
 
 The clutch is *open* when its normal force is zero (capacity zero), *slipping* while the
-drum and disc speeds differ, and *locked* when slip crossed zero and the torque needed to
-keep both sides together stays within the static capacity. The lock torque itself is
+drum and disc speeds differ, and *locked* from a zero crossing of the slip with the torque
+needed to keep both sides together within the kinetic capacity until that torque has
+exceeded the static capacity through the pre-sliding displacement (the rules:
+:func:`dct_mount_sim.physics.driveline.update_clutch_modes_mt`). The lock torque itself is
 computed in :mod:`dct_mount_sim.physics.driveline` from the torque balance (eq. (6)).
 """
 
