@@ -123,6 +123,10 @@ class MountParams:
     rear: MountPointParams
 
 
+MOUNT_NAMES = ("left", "right", "rear")
+"""The mount points of :class:`MountParams` (its fields of that name), in the model's order."""
+
+
 @dataclass(frozen=True)
 class VehicleParams:
     body_mass_kg: float
@@ -180,10 +184,11 @@ class InitialCondition:
 
 
 MAX_CLUTCH_FORCE_N = 20000.0
-TYRE_MODELS = ("rigid", "slip")  # vehicle.tyre_model
 """Largest clutch normal force [N] any runner applies: the driveline unit clamps a commanded force
 to 0..MAX_CLUTCH_FORCE_N (docs/users.md), and the configuration check refuses a ``controller.*_force_n``
 above it, so ``simulate`` and ``launch`` see the same forces (4.5 kN nominal clamp, ~4x margin)."""
+TYRE_MODELS = ("rigid", "slip")
+"""The values of ``vehicle.tyre_model``."""
 
 
 @dataclass(frozen=True)
