@@ -25,7 +25,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_lockstep.py [--duration 2.0] [--repeat 3] [--quick] [--loops]
     .venv/bin/python benchmarks/bench_lockstep.py --layouts per-node,single,plant-control,units-clock
-    .venv/bin/python benchmarks/bench_lockstep.py --layouts per-node,physics-clock --controller --no-record-cases
+    .venv/bin/python benchmarks/bench_lockstep.py --layouts per-node,plant-clock --controller --no-record-cases
 
 The machine is shared and noisy: each case runs ``--repeat`` times and the best and median
 figures are printed. Real time at 1 ms is 1000 ticks/s.

@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from .. import safe_yaml
+from ..constants import NS
 
 INFINITE_NS = 2**63 - 1
 """rmw's ``RMW_DURATION_INFINITE`` in nanoseconds."""
@@ -47,7 +48,7 @@ _DURATION_KEYS = ("deadline", "lifespan", "liveliness_lease_duration")
 
 
 def _duration_map(ns: int) -> dict[str, int]:
-    sec, nsec = divmod(int(ns), 1_000_000_000)
+    sec, nsec = divmod(int(ns), NS)
     return {"sec": sec, "nsec": nsec}
 
 

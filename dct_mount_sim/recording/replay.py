@@ -35,6 +35,7 @@ import threading
 import time
 import warnings
 
+from ..constants import NS
 from . import msgdefs
 from .bag_reader import BagReader
 from .errors import BagError
@@ -48,7 +49,7 @@ DEFAULT_NODE_NAME = "dct_mount_sim_player"
 def _time_msg(ns: int):
     from builtin_interfaces.msg import Time
 
-    sec, nsec = divmod(int(ns), 1_000_000_000)
+    sec, nsec = divmod(int(ns), NS)
     return Time(sec=sec, nanosec=nsec)
 
 
@@ -255,7 +256,7 @@ def _play(reader, selected, classes, rate, loop, start_s, clock, node_name, cont
             rclpy.try_shutdown(context=ctx)
 
 
-CLOCK_CATCH_UP_NS = 1_000_000_000
+CLOCK_CATCH_UP_NS = NS
 """A /clock tick that is late by up to this much is made up at once (the wall rate holds on average
 when the thread is woken late: on a loaded 2-core host, load average 22, a 0.1 s bound gave 35 Hz
 for 40); further behind (a stopped process), the schedule restarts from now."""

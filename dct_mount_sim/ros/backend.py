@@ -206,20 +206,6 @@ def n_ticks(config, backend: Backend | None = None) -> int:
     return int(n)
 
 
-def producers(units: dict) -> dict[str, tuple[str, str]]:
-    """Map port name -> (producing unit, port) for every output port of ``units``
-    (:func:`dct_mount_sim.cosim.topology.producers`; BackendError for a port produced twice)."""
-    try:
-        return {port: (unit, port) for port, unit in topology.producers(units).items()}
-    except topology.TopologyError as exc:
-        raise BackendError(str(exc)) from None
-
-
-def consumers(units: dict) -> dict[str, list[str]]:
-    """Map port name -> units that read it."""
-    return topology.consumers(units)
-
-
 def check_topology(units: dict) -> None:
     """Every input port has exactly one producer with the same size (BackendError otherwise)."""
     try:
