@@ -31,7 +31,7 @@ def run_launch(args: argparse.Namespace) -> int:
         handle = start(**options)
     except LaunchError as exc:
         print(f"dct-mount-sim launch: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
+        return getattr(exc, "exit_code", EXIT_CONFIG)
     previous = {}
 
     def on_signal(signum, _frame):

@@ -26,6 +26,7 @@ from pathlib import Path
 from dct_mount_sim.ros import backend as B
 from dct_mount_sim.ros.lockstep import warm_up_units
 
+from . import domain_lock
 from .report import format_metrics, lateness_text
 from .spec import (
     COMFORT_MIN_RATE_HZ,
@@ -86,6 +87,17 @@ def start(*args, **kwargs) -> LaunchHandle:
     spec.validate()
     groups = spec.groups()
     forking = spec.forking()
+    lock = domain_lock.acquire(spec.domain_id)  # before anything starts: DomainTaken if another set runs
+    try:
+        handle = _start_locked(spec, groups, forking, t_call)
+    except BaseException:
+        lock.release()
+        raise
+    handle.domain_lock = lock
+    return handle
+
+
+def _start_locked(spec, groups, forking: bool, t_call: float) -> LaunchHandle:
     cold = False
     if spec.warm_up and spec.backend in ("", B.DEFAULT_BACKEND):
         from dct_mount_sim.warmup import cache_is_cold, cold_message

@@ -254,6 +254,8 @@ class LaunchHandle:
     _stuck_after_end: list = field(default_factory=list)
     reindex_report: str | None = None
     """Report of the reindex run on the bag after a recorder failure (None: not needed)."""
+    domain_lock: object | None = None
+    """The launcher's lock of its ROS domain (:mod:`.domain_lock`), released when the run ends."""
 
     # ------------------------------------------------------------------------------------------
     def request_stop(self, signum: int = signal.SIGINT) -> None:
@@ -384,6 +386,8 @@ class LaunchHandle:
         if self._finishing:
             return
         self._finishing = True
+        if self.domain_lock is not None:  # the children are gone: the domain is free again
+            self.domain_lock.release()
         wall = time.monotonic() - self.t_start
         self.result = collect(self, wall)
         if not failed and self.result.get("recording_complete") is False and self.error is None:

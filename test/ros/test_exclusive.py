@@ -1,6 +1,6 @@
 """Exclusive commands and one node set per domain: an intruding publisher on a command topic
 stops the run naming both nodes and the topic; a second launch on the same ROS domain refuses to
-start and leaves the first one alone."""
+start (the launcher's domain lock) and leaves the first one alone."""
 
 from __future__ import annotations
 
@@ -60,22 +60,23 @@ def test_second_publisher_on_a_command_topic_stops_the_run(domain_id):
 
 
 def test_second_launch_on_the_same_domain_refuses_and_the_first_finishes(domain_id, tmp_path):
-    from dct_mount_sim.launch import start
+    from dct_mount_sim.launch import DomainTaken, start
 
     a = start("dummy", backend=TESTING, overrides=["scenario.duration_s=4"], rtf=1.0, domain_id=domain_id,
               timeout_s=20.0, record_dir=str(tmp_path / "a"))
-    b = None
     try:
         assert wait_for_clock(domain_id, 0.3, handle=a), f"the first run did not start: {a.error}"
-        b = start("dummy", backend=TESTING, overrides=["scenario.duration_s=4"], rtf=1.0, domain_id=domain_id,
+        with pytest.raises(DomainTaken) as err:
+            start("dummy", backend=TESTING, overrides=["scenario.duration_s=4"], rtf=1.0, domain_id=domain_id,
                   timeout_s=20.0, record=False)
-        rc_b = wait_or_stop(b, 60)
         rc_a = wait_or_stop(a, 120)
     finally:
-        for h in (a, b):
-            if h is not None and h.returncode is None:
-                h.stop()
-    assert rc_b == 1
-    assert "another node set" in b.error and f"ROS_DOMAIN_ID {domain_id}" in b.error, b.error
+        if a.returncode is None:
+            a.stop()
+    assert f"another node set runs on ROS_DOMAIN_ID {domain_id}" in str(err.value), err.value
     assert rc_a == 0, a.error
     assert a.result["recording_complete"] is True, a.result.get("recording_short")
+    # the run is over: the domain is free for the next launch
+    b = start("dummy", backend=TESTING, overrides=["scenario.duration_s=0.05"], domain_id=domain_id,
+              timeout_s=20.0, record=False)
+    assert wait_or_stop(b, 60) == 0, b.error
