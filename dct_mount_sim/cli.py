@@ -142,8 +142,8 @@ def cmd_demo(args) -> int:
     if not args.no_ros:
         from .launch import start
 
-        print("launching the start scenario as a node set (one process per node), recording to bags/ ...",
-              flush=True)
+        print("launching the start scenario as a ROS 2 node set (the launcher's default layout), "
+              "recording to bags/ ...", flush=True)
         handle = start("start", overrides=args.overrides, record=True, vehicle_config=args.vehicle_config or "")
         rc = handle.wait()
         if rc != 0:
