@@ -14,7 +14,7 @@ import signal
 import sys
 
 from .cli_args import add_config_arguments, load_from_args
-from .errors import EXIT_INPUT, EXIT_OK, EXIT_RUN, ConfigError, InputError
+from .errors import EXIT_INPUT, EXIT_OK, EXIT_RUN, ConfigError, DriveabilityError, InputError
 
 
 def _progress_printer(label: str):
@@ -247,7 +247,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .driveability import DriveabilityError
     from .launch import LaunchError
 
     try:

@@ -3,7 +3,8 @@
 ``ConfigError`` is raised by parameter validation (:mod:`dct_mount_sim.params`) and by the model
 checks made where a run is set up (:mod:`dct_mount_sim.solvers.stability`); ``InputError`` by
 the command modules (:mod:`dct_mount_sim.cli`, :mod:`dct_mount_sim.studies`,
-:mod:`dct_mount_sim.measurement`, :mod:`dct_mount_sim.comfort`). The command line turns both
+:mod:`dct_mount_sim.measurement`, :mod:`dct_mount_sim.comfort`); ``DriveabilityError`` by the
+driveability metrics. The command line turns them
 into a one-line message and exit code :data:`EXIT_INPUT`.
 """
 
@@ -19,3 +20,9 @@ class ConfigError(ValueError):
 
 class InputError(ValueError):
     """Bad command-line input (exit 2)."""
+
+
+class DriveabilityError(ValueError):
+    """Bad input to a driveability metric (:mod:`dct_mount_sim.driveability`); ``str(err)`` is
+    one line naming the input. Defined here so that the command line catches it without
+    importing the metrics (and scipy.signal) for every command."""

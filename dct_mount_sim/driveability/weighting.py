@@ -29,12 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from ..errors import DriveabilityError
+
 MIN_SAMPLE_RATE_HZ = 250.0
 FILTER_RATE_HZ = 1000.0
-
-
-class DriveabilityError(ValueError):
-    """Bad input to a driveability metric; ``str(err)`` is one line naming the input."""
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from dct_mount_sim.atomic import write_text_atomic
 from dct_mount_sim.budget import BudgetError, check_launch
 from dct_mount_sim.ros import backend as B
 from dct_mount_sim.ros import topics as T
-from dct_mount_sim.ros.lockstep import DEFAULT_STARTUP_TIMEOUT_S
+from dct_mount_sim.ros.lockstep import DEFAULT_STARTUP_TIMEOUT_S, GATE_DELAY_S
 from dct_mount_sim.ros.param_rules import LOOPS, ParamError, check_clock, check_common, check_participant
 
 
@@ -470,7 +470,10 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
     per_node = {u: {"results_dir": str(run_dir / "results"),
                     "human_topics": "always" if spec.record else "auto", "wait_for_recorder": bool(spec.record)}
                 for u in participants}
-    clock = {"summary_file": str(run_dir / "sim_clock_summary.json")}
+    # with localhost discovery the launcher's domain lock (launch.domain_lock) has decided that no
+    # other node set runs here: the gate opens on sim_clock's first check
+    clock = {"summary_file": str(run_dir / "sim_clock_summary.json"),
+             "gate_delay_s": 0.0 if spec.discovery == "localhost" else GATE_DELAY_S}
     for p in PARAMS:
         v = getattr(spec, p.name)
         if p.to in (LAUNCHER, CONFIG) or v is None:

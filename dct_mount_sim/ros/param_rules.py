@@ -52,7 +52,8 @@ def check_participant(v: dict) -> None:
 
 
 def check_clock(v: dict) -> None:
-    """The parameters of ``sim_clock`` (``rtf``, ``status_period_s``, ``start_delay_s``, ``linger_s``)."""
+    """The parameters of ``sim_clock`` (``rtf``, ``status_period_s``, ``start_delay_s``, ``linger_s``,
+    ``gate_delay_s``)."""
     if "rtf" in v and not v["rtf"] >= 0:
         raise ParamError(f"rtf: must be >= 0 (0 = free-running), got {v['rtf']}")
     if "status_period_s" in v and not v["status_period_s"] > 0:
@@ -61,3 +62,5 @@ def check_clock(v: dict) -> None:
         raise ParamError(f"start_delay_s: must be >= 0, got {v['start_delay_s']}")
     if "linger_s" in v and not v["linger_s"] >= 0:
         raise ParamError(f"linger_s: must be >= 0, got {v['linger_s']}")
+    if "gate_delay_s" in v and not v["gate_delay_s"] >= 0:
+        raise ParamError(f"gate_delay_s: must be >= 0, got {v['gate_delay_s']}")

@@ -17,7 +17,7 @@ from ros_helpers import StandInNode  # noqa: E402
 
 from dct_mount_sim.ros import backend as B  # noqa: E402
 from dct_mount_sim.ros import topics as T  # noqa: E402
-from dct_mount_sim.ros.lockstep import DomainConflict, Participant, SimClock  # noqa: E402
+from dct_mount_sim.ros.lockstep import GATE_DELAY_S, DomainConflict, Participant, SimClock  # noqa: E402
 from dct_mount_sim.testing import units as tu  # noqa: E402
 
 
@@ -79,6 +79,19 @@ def test_sim_clock_opens_the_gate_only_on_a_free_domain(tmp_path):
     assert not gate.exists()
     clock = SimClock(StandInNode(), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
     clock.poll(time.monotonic())
-    assert not gate.exists()  # not before GATE_DELAY_S
-    clock.poll(clock.t_created + clock.GATE_DELAY_S + 0.6)
+    assert not gate.exists()  # not before gate_delay_s
+    assert clock.gate_delay_s == GATE_DELAY_S
+    clock.poll(clock.t_created + GATE_DELAY_S + 0.6)
     assert gate.exists() and clock.error is None
+
+
+def test_launcher_sets_the_gate_delay_by_discovery_range(tmp_path):
+    """localhost: the domain lock decided, the gate opens on the first check; subnet: the delay."""
+    from dct_mount_sim.launch import spec as S
+
+    for discovery, delay in (("localhost", 0.0), ("subnet", GATE_DELAY_S)):
+        spec = S.LaunchSpec(**{**{p.name: p.default for p in S.PARAMS}, "scenario": "start",
+                               "discovery": discovery, "record": False})
+        spec.validate()
+        _, per_node = S.node_parameters(spec, tmp_path, None, {})
+        assert per_node["sim_clock"]["gate_delay_s"] == delay, discovery

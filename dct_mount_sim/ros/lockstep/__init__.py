@@ -47,6 +47,7 @@ from .errors import EXIT_CONFIG, EXIT_LOCKSTEP, EXIT_OK, EXIT_UNIT, DomainConfli
 from .graph import (
     DISCOVERY_SETTLE_S,
     EXCLUSIVE_CHECK_S,
+    GATE_DELAY_S,
     UNKNOWN_NODE,
     check_unowned,
     publisher_nodes,
@@ -61,6 +62,7 @@ from .waitloop import LockstepLoop
 
 __all__ = [
     "DEFAULT_STARTUP_TIMEOUT_S", "DISCOVERY_SETTLE_S", "EXCLUSIVE_CHECK_S", "EXIT_CONFIG", "EXIT_LOCKSTEP",
+    "GATE_DELAY_S",
     "EXIT_OK", "EXIT_UNIT", "UNKNOWN_NODE", "DomainConflict", "LocalBus", "LockstepError", "LockstepLoop",
     "Participant",
     "SimClock", "StopRequest", "check_unowned", "clock_type", "progress_topic_of", "publisher_nodes",

@@ -14,7 +14,7 @@ from .. import cdr
 from .. import topics as T
 from .agent import Agent
 from .errors import DomainConflict, LockstepError
-from .graph import EXCLUSIVE_CHECK_S, publisher_nodes, settle_discovery
+from .graph import EXCLUSIVE_CHECK_S, GATE_DELAY_S, publisher_nodes, settle_discovery
 from .messages import clock_type
 from .startup import DEFAULT_STARTUP_TIMEOUT_S
 from .status import ClockReport
@@ -64,6 +64,9 @@ class SimClock(Agent, ClockReport):
         Keep re-publishing the final ``/clock`` this long after the end (wall s).
     startup_timeout_s : float
         Error when not every participant (and subscriber) is there this long after creation.
+    domain_gate, gate_delay_s : str, float
+        File to create once no other node set was found on the domain, by a check at least
+        ``gate_delay_s`` wall s after the creation (default ``lockstep.GATE_DELAY_S``, 1.5 s).
     """
 
     ERROR_RANK = 0
@@ -76,7 +79,8 @@ class SimClock(Agent, ClockReport):
                  timeout_s: float = 10.0, status_period_s: float = 0.5,
                  wait_for_subscribers=(), linger_s: float = 0.5, topic_names: dict | None = None,
                  summary_file: str = "", external=(), start_delay_s: float = 0.0, followers=(),
-                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S, domain_gate: str = ""):
+                 startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S, domain_gate: str = "",
+                 gate_delay_s: float | None = None):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
@@ -122,8 +126,9 @@ class SimClock(Agent, ClockReport):
         self._status_pub = node.create_publisher(DiagnosticArray, T.STATUS_TOPIC, T.status_qos())
         self.domain_gate = domain_gate
         """File created once no other node set was found on the domain, by a check at least
-        :attr:`GATE_DELAY_S` after this node's creation; the participants of this node set create
-        their publishers only after it exists (``Participant(domain_gate=)``)."""
+        ``gate_delay_s`` (default ``lockstep.GATE_DELAY_S``) after this node's creation; the participants
+        of this node set create their publishers only after it exists (``Participant(domain_gate=)``)."""
+        self.gate_delay_s = GATE_DELAY_S if gate_delay_s is None else float(gate_delay_s)
         self._gate_open = not domain_gate
         self.t_created = time.monotonic()
         self.t0: float | None = None
@@ -175,11 +180,6 @@ class SimClock(Agent, ClockReport):
             self.lateness_s.append(time.monotonic() - (self.t0 + k * self.h_ns / NS / self.rtf))
         self.published_tick = k
         self._last_pub_wall = now
-
-    GATE_DELAY_S = 1.5
-    """The domain gate opens on a check at least this long after the creation (plus the 0.5 s
-    discovery settle before it): a running node set's endpoints can take longer than 0.5 s to be
-    discovered, and the participants warm up meanwhile."""
 
     def _refuse_if_other_node_set(self, own: int) -> None:
         """Raise :class:`DomainConflict` when another sim_clock's ``/clock`` or ``/sim/status`` is on
@@ -246,7 +246,7 @@ class SimClock(Agent, ClockReport):
                 except DomainConflict as exc:
                     self._fail(str(exc))
                     return None
-                if not self._gate_open and now - self.t_created >= self.GATE_DELAY_S:
+                if not self._gate_open and now - self.t_created >= self.gate_delay_s:
                     write_text_atomic(self.domain_gate, f"{os.getpid()}\n")
                     self._gate_open = True
             ready = done >= 0 and not self._subscribers_ready()

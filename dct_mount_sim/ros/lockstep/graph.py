@@ -30,6 +30,12 @@ DISCOVERY_SETTLE_S = 0.5
 """A node looks for other publishers of its outputs no earlier than this many wall seconds after it
 was created (``node._created_monotonic``), so that discovery of an earlier node set has happened."""
 
+GATE_DELAY_S = 1.5
+"""Default wall seconds after its creation before sim_clock opens the domain gate (the check then
+comes after the 0.5 s settle as well): a running node set's endpoints can take longer than 0.5 s
+to be discovered, and the participants warm up meanwhile. The launcher passes 0 with localhost
+discovery, where its domain lock (``launch.domain_lock``) has already decided."""
+
 
 _FIRST_CREATED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 """context -> creation time of the first node of that context that settled (the nodes of one

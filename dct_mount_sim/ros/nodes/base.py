@@ -67,6 +67,10 @@ CLOCK_PARAMS: dict[str, tuple[object, str]] = {
     "start_delay_s": (0.0, "wall s between all participants (and subscribers) present and the grant of tick 0"),
     "followers": (Parameter.Type.STRING_ARRAY, "non-unit /sim/progress names to keep pace with (recorder)"),
     "summary_file": ("", "write the run summary (ticks, wall time, achieved rtf, overruns) as JSON here"),
+    "gate_delay_s": (L.GATE_DELAY_S, "wall s after its creation before sim_clock opens the domain gate "
+                                     "(another node set's endpoints can take longer than the 0.5 s settle to be "
+                                     "discovered; the launcher passes 0 with localhost discovery, where its domain "
+                                     "lock decides)"),
 }
 
 
