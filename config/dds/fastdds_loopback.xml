@@ -30,4 +30,16 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <!-- reliable writers announce their state (heartbeat) every 100 ms instead of Fast DDS's
+       default 3 s: a lost sample is repaired within 0.1 s, and the wait for every subscriber's
+       acknowledgement at the end of a run ends as soon as the last sample arrived (it waited for
+       the next heartbeat, 2-3 s, measured; docs/lockstep.md, "The rule") -->
+  <data_writer profile_name="dct_mount_sim_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

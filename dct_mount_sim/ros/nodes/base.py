@@ -260,9 +260,11 @@ class ParticipantNode(Node):
 
         The end of the run is decided on the lockstep topics only. A delivery that failed (seen
         once in CI: a recorded topic stopped at tick 1271 of 1500, the later samples held back
-        behind the missing one) is repaired only after the writer's next heartbeat (Fast DDS
-        default period 3 s); without this wait the writer could exit first and the bag would
-        miss the tail. 4 s: above that period, below the launcher's 5 s exit grace."""
+        behind the missing one) is repaired only after the writer's next heartbeat; without this
+        wait the writer could exit first and the bag would miss the tail. The node set's Fast DDS
+        profile (config/dds/fastdds_loopback.xml) sets the heartbeat period to 0.1 s, so the wait
+        ends once the last samples arrived; 4 s covers Fast DDS's default 3 s period (no profile,
+        ``--discovery subnet``) and stays below the launcher's 5 s exit grace."""
         import time
 
         from rclpy.duration import Duration
