@@ -208,6 +208,29 @@ def cost_terms(targets, results_by_key) -> tuple[float, list]:
     return total / len(targets), rows
 
 
+def best_inside(history: list[dict], space, infos) -> dict:
+    """The lowest-cost evaluated set that is inside ``space`` and has no error (of all sets when
+    none is), with ``overrides``: the ``--set`` strings reproducing it."""
+    inside = [h for h in history if space.contains(h["set"]) and "error" not in h]
+    best = dict(min(inside or history, key=lambda h: h["cost"]))
+    best["overrides"] = K.overrides_for(infos, best["set"])
+    return best
+
+
+def provenance(command: str | None, vehicle_path, base, t0: float, message: str, method: str, budget: dict,
+               runs: int) -> dict:
+    """The provenance block of a calibration result: when, the command, the git commit and the
+    configuration's fingerprint, the method, its budget, the runs and the wall time since ``t0``
+    (``time.perf_counter()``)."""
+    from .validation import config_fingerprint
+
+    return {"date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "command": command if command is not None else " ".join(sys.argv),
+            "git_commit": _git_commit(), "config_fingerprint": config_fingerprint(vehicle_path), "set": base,
+            "method": method, "budget": budget, "runs": runs, "wall_time_s": time.perf_counter() - t0,
+            "message": message}
+
+
 def _git_commit() -> str | None:
     from ..params.loader import config_dir
 
@@ -238,7 +261,6 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
     ``provenance``, ``history``.
     """
     from ..solvers.stability import load_run_config
-    from .validation import config_fingerprint
 
     bnds = [K.parse_bounds(b) if isinstance(b, str) else (str(b[0]), float(b[1]), float(b[2])) for b in bounds]
     if not bnds:
@@ -332,21 +354,13 @@ def calibrate(bounds, targets=None, *, overrides=(), vehicle_path=None, executor
         bar.close()
         if own:
             ex.shutdown(wait=True, cancel_futures=True)
-    inside = [h for h in history if space.contains(h["set"])]
-    best = dict(min(inside or history, key=lambda h: h["cost"]))
-    best["overrides"] = K.overrides_for(infos, best["set"])  # --set strings reproducing the best set
+    best = best_inside(history, space, infos)
     return {
         "provenance": {
-            "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-            "command": command if command is not None else " ".join(sys.argv),
-            "git_commit": _git_commit(),
-            "config_fingerprint": config_fingerprint(vehicle_path),
-            "set": base,
-            "method": "scipy.optimize.differential_evolution, cost = mean squared log ratio",
-            "budget": {"maxiter": maxiter, "popsize": popsize, "population": npop, "seed": seed},
-            "runs": len(history) * len(run_keys),
-            "wall_time_s": time.perf_counter() - t0,
-            "message": str(res.message),
+            **provenance(command, vehicle_path, base, t0, str(res.message),
+                         "scipy.optimize.differential_evolution, cost = mean squared log ratio",
+                         {"maxiter": maxiter, "popsize": popsize, "population": npop, "seed": seed},
+                         len(history) * len(run_keys)),
             "require_rising_frequency": bool(require_rising_frequency),
             "rise_margin_hz": RISE_MARGIN_HZ if require_rising_frequency else None,
             "require_directions": [t.id for t in dir_rows if t.ref is not None] if require_directions else None,
@@ -414,6 +428,19 @@ def yaml_snippet(doc: dict) -> str:
             out.append(f"{sec}:\n  {name}: {scenario[base]:.6g}")
     return "\n".join(out)
 
+
+
+def print_calibration(text: str, doc: dict, json_path: str | None) -> None:
+    """Print a calibration's table ``text``, the YAML to paste (config files are never edited) and,
+    with ``json_path``, write ``doc`` there (atomically)."""
+    from ..results import write_json_atomic
+
+    print(text)
+    print("\nYAML to paste (config files are not edited by calibrate):")
+    print(yaml_snippet(doc))
+    if json_path:
+        write_json_atomic(json_path, doc)
+        print(f"json: {json_path}")
 
 def format_calibration(doc: dict) -> str:
     def block(title, rec):

@@ -20,14 +20,12 @@ than a population of a few dozen samples the range).
 
 from __future__ import annotations
 
-import datetime as _dt
 import os
-import sys
 import time
 
 from ..errors import InputError
 from . import keys as K
-from .calibrate import FAILED_TERM, _failed, _git_commit
+from .calibrate import FAILED_TERM, _failed, best_inside, provenance
 from .runner import CaseSpec, Progress, make_executor, run_all, run_case
 from .search import SearchSpace, differential_evolution_search, memo_key, population_size
 
@@ -117,7 +115,6 @@ def calibrate_to_measurement(scenario: str, bounds, meas, mmap, *, weights: dict
     from ..measurement.compare import SIM_COLUMNS, compare
     from ..measurement.errors import MeasurementError
     from ..solvers.stability import load_run_config
-    from .validation import config_fingerprint
 
     bnds = [K.parse_bounds(b) if isinstance(b, str) else (str(b[0]), float(b[1]), float(b[2])) for b in bounds]
     if not bnds:
@@ -204,23 +201,14 @@ def calibrate_to_measurement(scenario: str, bounds, meas, mmap, *, weights: dict
         bar.close()
         if own:
             ex.shutdown(wait=True, cancel_futures=True)
-    inside = [h for h in history if space.contains(h["set"]) and "error" not in h]
-    best = dict(min(inside or history, key=lambda h: h["cost"]))
-    best["overrides"] = K.overrides_for(infos, best["set"])
+    best = best_inside(history, space, infos)
     name = os.path.basename(os.path.normpath(meas.path))
     return {
         "provenance": {
-            "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-            "command": command if command is not None else " ".join(sys.argv),
-            "git_commit": _git_commit(),
-            "config_fingerprint": config_fingerprint(vehicle_path),
-            "set": base,
-            "method": "scipy.optimize.differential_evolution, cost = weighted mean of (rms error / measured std)^2",
-            "budget": {"maxiter": maxiter, "popsize": popsize, "population": npop, "seed": seed,
-                       "refine_rounds": refine_rounds},
-            "runs": len(history),
-            "wall_time_s": time.perf_counter() - t0,
-            "message": str(res.message),
+            **provenance(command, vehicle_path, base, t0, str(res.message),
+                         "scipy.optimize.differential_evolution, cost = weighted mean of (rms error / measured std)^2",
+                         {"maxiter": maxiter, "popsize": popsize, "population": npop, "seed": seed,
+                          "refine_rounds": refine_rounds}, len(history)),
             "scenario": scenario,
             "measurement": meas.path,
             "format": meas.format,
@@ -260,8 +248,7 @@ def cmd_calibrate_measurement(args) -> int:
     """``calibrate SCENARIO --measurement FILE --vary KEY=LO:HI ...``."""
     from ..errors import EXIT_OK
     from ..measurement.cli import load_measurement
-    from ..results import write_json_atomic
-    from .calibrate import yaml_snippet
+    from .calibrate import print_calibration
     from .cli import _calibrate_command, _check_out, _executor
 
     _check_out(args.json, "--json")
@@ -281,10 +268,5 @@ def cmd_calibrate_measurement(args) -> int:
                                        jobs=args.jobs, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
                                        progress=not args.quiet, command=cmd, max_offset_s=args.max_offset,
                                        refine_rounds=args.refine)
-    print(format_measurement_calibration(doc))
-    print("\nYAML to paste (config files are not edited by calibrate):")
-    print(yaml_snippet(doc))
-    if args.json:
-        write_json_atomic(args.json, doc)
-        print(f"json: {args.json}")
+    print_calibration(format_measurement_calibration(doc), doc, args.json)
     return EXIT_OK

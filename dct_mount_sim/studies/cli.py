@@ -200,8 +200,7 @@ def cmd_validate(args) -> int:
 
 # ---------------------------------------------------------------- calibrate
 def cmd_calibrate(args) -> int:
-    from ..results import write_json_atomic
-    from .calibrate import calibrate, format_calibration, yaml_snippet
+    from .calibrate import calibrate, format_calibration, print_calibration
 
     if args.measurement:
         from .calibrate_measurement import cmd_calibrate_measurement
@@ -219,12 +218,7 @@ def cmd_calibrate(args) -> int:
                         progress=not args.quiet, command=_calibrate_command(args),
                         require_rising_frequency=args.require_rising_frequency,
                         require_directions=args.require_directions)
-    print(format_calibration(doc))
-    print("\nYAML to paste (config files are not edited by calibrate):")
-    print(yaml_snippet(doc))
-    if args.json:
-        write_json_atomic(args.json, doc)
-        print(f"json: {args.json}")
+    print_calibration(format_calibration(doc), doc, args.json)
     return EXIT_OK
 
 
