@@ -100,9 +100,9 @@ def _worker_compile() -> dict:
              cfg.vehicle.wheel_radius_m)
     hs = cfg.cosim.substep_s
     timed("advance_driveline", lambda: K.advance_driveline(x[:30].copy(), n_sub, hs, cfg.cosim.h_comm_s,
-                                                           np.zeros(n_w), n_w, np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1,
+                                                           np.zeros(K.torque_wave_len(n_w)), n_w, np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1,
                                                            init.mode.copy(), *dargs, np.zeros(4 * n_w), np.zeros(9)))
-    timed("driveline_rhs", lambda: K.driveline_rhs(x[:30].copy(), 0.0, np.zeros(n_w), n_w, cfg.cosim.h_comm_s,
+    timed("driveline_rhs", lambda: K.driveline_rhs(x[:30].copy(), 0.0, np.zeros(K.torque_wave_len(n_w)), n_w, cfg.cosim.h_comm_s,
                                                    np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1, init.mode.copy(), *dargs,
                                                    np.zeros(15), np.zeros(30), np.zeros(9)))
     timed("advance_mount", lambda: K.advance_mount(x[30:].copy(), n_sub, cfg.cosim.substep_s, cfg.cosim.h_comm_s,

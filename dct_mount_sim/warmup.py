@@ -15,8 +15,8 @@ from __future__ import annotations
 import sys
 import time
 
-KERNEL_NAMES = ("advance_driveline", "advance_mount", "driveline_rhs", "engine_waveform", "full_rhs",
-                "advance_monolithic")
+KERNEL_NAMES = ("advance_driveline", "advance_mount", "driveline_rhs", "engine_waveform", "engine_torque_wave",
+                "full_rhs", "advance_monolithic")
 """The kernels of :mod:`dct_mount_sim.solvers.kernels` that Python code calls (the others are
 compiled into these)."""
 

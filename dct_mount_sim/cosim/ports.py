@@ -68,7 +68,14 @@ def port_fields(name: str, waveform_samples: int) -> tuple[Field, ...]:
                         Field("accel", "rad/s^2", 1, "crank acceleration")),
         "throttle_command": (Field("throttle", "1", 1, "throttle 0..1"),),
         "torque_waveform": (Field("torque", "N*m", W, "engine torque at W instants over the driveline's "
-                                  "next window"),),
+                                  "next window, on the predicted crank motion"),
+                            Field("torque_per_speed", "N*m*s/rad", W, "its partial derivative by the crank speed"),
+                            Field("torque_per_angle", "N*m/rad", W, "its partial derivative by the crank angle"),
+                            Field("ref_offset", "s", 1, "window start minus the time of the crank sample "
+                                  "the prediction starts from"),
+                            Field("ref_angle", "rad", 1, "crank angle of that sample (the prediction is "
+                                  "ref_angle + ref_speed (t - t_sample))"),
+                            Field("ref_speed", "rad/s", 1, "crank speed of that sample (the predicted speed)")),
         "shaking_waveform": (Field("force", "N", W, "shaking force along the cylinder axis over the "
                                    "mount's next window"),),
         "engine_state": (_T, Field("torque", "N*m", 1, "instantaneous engine torque"),

@@ -31,7 +31,16 @@ from ..physics.gears import EVEN_GEARS, ODD_GEARS, gear_slot
 from ..physics.steady import initial_state
 from ..physics.vehicle import N_MOUNT_STATES, S_OMW, S_THW, mount_forces, mount_vehicle_deriv, road_load
 from ..plant import Plant
-from ..solvers.kernels import NX, advance_driveline, advance_mount, driveline_rhs, engine_waveform, full_rhs
+from ..solvers.kernels import (
+    NX,
+    advance_driveline,
+    advance_mount,
+    driveline_rhs,
+    engine_torque_wave,
+    engine_waveform,
+    full_rhs,
+    torque_wave_len,
+)
 from ..solvers.monolithic import kernel_args
 from ..solvers.stability import check_model
 from .unit import PortSpec, Unit, UnitState
@@ -98,7 +107,8 @@ class EngineUnit(_Base):
                        PortSpec.declared("throttle_command", self.n_w, "throttle 0..1"))
         self.outputs = (
             PortSpec.declared("torque_waveform", self.n_w,
-                "engine torque [N m] at W instants over the driveline's next window"),
+                "engine torque [N m] at W instants over the driveline's next window on the predicted "
+                "crank motion, its speed and angle derivatives, and the prediction's reference"),
             PortSpec.declared("shaking_waveform", self.n_w,
                 "shaking force along the cylinder axis [N] over the mount's next window"),
             PortSpec.declared("engine_state", self.n_w, "t [s], torque [N m], mean torque [N m], speed [rad/s]"),
@@ -110,15 +120,17 @@ class EngineUnit(_Base):
     def _emit(self, tick: int, crank: np.ndarray, throttle: float):
         W = self.n_w
         p = self.plant
-        torque = np.empty(W)
+        torque = np.empty(torque_wave_len(W))
         shake = np.empty(W)
         dummy = np.empty(W)
         t_c = crank[0]
         # linear crank prediction: the crank acceleration is dominated by the engine orders
-        # (thousands of rad/s^2 at 50-200 Hz), so extrapolating with it over 1-2 ms does harm
+        # (thousands of rad/s^2 at 50-200 Hz), so extrapolating with it over 1-2 ms does harm.
+        # The torque goes out with its speed and angle derivatives: the driveline corrects it to
+        # its own crank motion (the held speed alone biases the mean torque, docs/cosim.md)
         pred = np.array([crank[1], crank[2], 0.0])
-        engine_waveform(self.t(tick + 1) - t_c, W, self.h_comm_s, pred, throttle, p.engine_p,
-                        p.map_throttle, p.map_speed, p.map_torque, torque, dummy)
+        engine_torque_wave(self.t(tick + 1) - t_c, W, self.h_comm_s, pred, throttle, p.engine_p,
+                           p.map_throttle, p.map_speed, p.map_torque, torque)
         engine_waveform(self.t(tick) - t_c, W, self.h_comm_s, pred, throttle, p.engine_p,
                         p.map_throttle, p.map_speed, p.map_torque, dummy, shake)
         from ..physics.engine import mean_torque
@@ -155,7 +167,7 @@ class DrivelineUnit(_Base):
         rigid = cfg.mount_mode == "rigid"
         self.g_housing = 0.0 if rigid else float(mv.e_crank @ mv.minv[3:, 3:] @ mv.e_crank)
         self.inputs = (
-            PortSpec.declared("torque_waveform", self.n_w, "engine torque [N m] over this window"),
+            PortSpec.declared("torque_waveform", self.n_w, "engine torque [N m] over this window and its linearisation"),
             PortSpec.declared("clutch_command", self.n_w, "normal force clutch 1, clutch 2 [N]"),
             PortSpec.declared("gear_command", self.n_w,
                 "gear to hold on the odd shaft (0,1,3,5,7) and even shaft (0,2,4,6,-1)"),

@@ -63,6 +63,18 @@ N_STAGES = 4  # RK4
 # g = e^T J^-1 e [1/(kg m^2)] that makes the housing follow the moment within the window, and the
 # rate [rad/s^3] and curvature [rad/s^4] of the rest (mount and shaking forces)
 WHEEL_LEN = 9
+# the driveline kernels' ``torque_wave`` (the engine unit's ``torque_waveform`` port): the engine
+# torque [N m] at n_w instants over the window, evaluated on the engine's prediction of the crank
+# motion (angle theta_c + omega_c (t - t_c), speed omega_c), then its partial derivatives by the
+# crank speed [N m s/rad] and by the crank angle [N m/rad] at the same instants, then the
+# prediction's reference: window start minus t_c [s], theta_c [rad], omega_c [rad/s]. The
+# driveline corrects the torque to its own crank motion to first order (docs/cosim.md).
+TORQUE_REF_LEN = 3
+
+
+def torque_wave_len(n_w: int) -> int:
+    """Length of the ``torque_wave`` vector for ``n_w`` samples (three waveforms and the reference)."""
+    return 3 * int(n_w) + TORQUE_REF_LEN
 
 
 
@@ -138,6 +150,20 @@ def _wave(wave, off, n_w, t_rel, h_comm):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _engine_torque_at(xd, t_rel, torque_wave, n_w, h_comm):
+    """Engine torque [N m] at ``t_rel`` in the window on the driveline's own crank state ``xd[0]``
+    (angle), ``xd[15]`` (speed): the waveform value, evaluated on the engine's predicted crank
+    motion, plus its speed and angle derivatives times the departure of the crank from that
+    prediction (layout: :data:`TORQUE_REF_LEN`, :func:`torque_wave_len`)."""
+    r0 = 3 * n_w
+    om_c = torque_wave[r0 + 2]
+    d_om = xd[15] - om_c
+    d_th = xd[0] - (torque_wave[r0 + 1] + om_c * (t_rel + torque_wave[r0]))
+    return (_wave(torque_wave, 0, n_w, t_rel, h_comm) + _wave(torque_wave, n_w, n_w, t_rel, h_comm) * d_om
+            + _wave(torque_wave, 2 * n_w, n_w, t_rel, h_comm) * d_th)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _driveline_stage(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode, dp, springs, st_a, st_k,
                      inertia, inv_i, sign, mt, tq, dx, do):
     """Driveline-alone derivative of ``xd`` (30,) into ``dx[do:do + 30]``: engine torque from its
@@ -148,7 +174,7 @@ def _driveline_stage(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, mode,
 
     Returns (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank, th_w).
     """
-    t_e = _wave(torque_wave, 0, n_w, t_rel, h_comm)
+    t_e = _engine_torque_at(xd, t_rel, torque_wave, n_w, h_comm)
     tw = t_rel + wheel[0]
     th_w = wheel[1] + wheel[2] * tw + 0.5 * wheel[3] * tw * tw
     om_w = wheel[2] + wheel[3] * tw
@@ -375,8 +401,9 @@ def _advance_monolithic(x, n_sub, h, throttle, fn1, fn2, mode, ep, mthr, mspd, m
 @njit(cache=True, error_model="numpy")
 def driveline_rhs(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, slot2, mode,
                   dp, springs, st_a, st_k, inertia, sign, gt, fd, rw, tau, dx, out):
-    """Driveline-alone derivative (30,) with the engine torque from its waveform and the wheel
-    from its extrapolation ``wheel`` (:data:`WHEEL_LEN`: t_offset, angle, speed, accel relative
+    """Driveline-alone derivative (30,) with the engine torque from its waveform ``torque_wave``
+    (:func:`torque_wave_len` values: torque, its speed and angle derivatives, the crank
+    prediction's reference) and the wheel from its extrapolation ``wheel`` (:data:`WHEEL_LEN`: t_offset, angle, speed, accel relative
     to the powertrain housing, then the housing acceleration terms); the same as one stage
     of :func:`advance_driveline`. ``out`` gets (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w,
     alpha_crank); ``tau`` (15,) is not used (kept for the signature). Returns the wheel angle."""
@@ -392,7 +419,8 @@ def advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, s
                       dp, springs, st_a, st_k, inertia, sign, gt, fd, rw, reaction_wave, out):
     """Integrate the driveline over one window of ``n_sub`` RK4 steps.
 
-    ``reaction_wave`` (4 n_w,) receives the hub angle, speed, acceleration and the housing moment
+    ``torque_wave`` (:func:`torque_wave_len` values): the engine torque of the window, corrected
+    to the driveline's own crank motion (:func:`_engine_torque_at`). ``reaction_wave`` (4 n_w,) receives the hub angle, speed, acceleration and the housing moment
     at the ``n_w`` equally spaced instants of the window (first = window start). ``out`` (9,)
     ends with the end-state values (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank).
     Returns False if the state went non-finite.
@@ -502,6 +530,37 @@ def _advance_mount(xm, n_sub, h, h_comm, reaction_wave, shake_wave, n_w, k10, c1
         if not np.isfinite(xm[i]):
             return False
     return True
+
+
+ENGINE_D_SPEED = 1e-3  # rad/s: central-difference step of the torque's speed derivative
+ENGINE_D_ANGLE = 1e-5  # rad: of its angle derivative
+
+
+@njit(cache=True, error_model="numpy")
+def engine_torque_wave(t_rel0, n_w, h_comm, crank, throttle, ep, mthr, mspd, mtq, wave_out):
+    """The driveline's ``torque_wave`` (:func:`torque_wave_len` values) into ``wave_out``: the engine
+    torque at ``n_w`` instants ``t_rel0 + k h_comm / (n_w - 1)`` after the crank sample
+    ``crank = (angle, speed)`` on its linear prediction, its partial derivatives by the crank
+    speed and angle there (central differences of :data:`ENGINE_D_SPEED`, :data:`ENGINE_D_ANGLE`),
+    and the reference ``(t_rel0, angle, speed)`` the driveline measures its departure from."""
+    hc, kmax = _engine_setup(ep)
+    thr_i, thr_a = _bracket(mthr, throttle)
+    dw = ENGINE_D_SPEED
+    da = ENGINE_D_ANGLE
+    for k in range(n_w):
+        tau = t_rel0 + k * h_comm / (n_w - 1)
+        th = crank[0] + crank[1] * tau
+        om = crank[1]
+        wave_out[k], _ = engine_torque_and_shake(th, om, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+        tp, _ = engine_torque_and_shake(th, om + dw, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+        tm, _ = engine_torque_and_shake(th, om - dw, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+        wave_out[n_w + k] = (tp - tm) / (2.0 * dw)
+        tp, _ = engine_torque_and_shake(th + da, om, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+        tm, _ = engine_torque_and_shake(th - da, om, thr_i, thr_a, ep, hc, kmax, mspd, mtq)
+        wave_out[2 * n_w + k] = (tp - tm) / (2.0 * da)
+    wave_out[3 * n_w] = t_rel0
+    wave_out[3 * n_w + 1] = crank[0]
+    wave_out[3 * n_w + 2] = crank[1]
 
 
 @njit(cache=True, error_model="numpy")

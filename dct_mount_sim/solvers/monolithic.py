@@ -22,7 +22,7 @@ from ..physics.vehicle import S_OMW, V_RW, mount_forces_series
 from ..plant import Plant
 from ..results import ResultStream, SignalRecorder, SimResult
 from ..signals import signal_row
-from .kernels import NX, WHEEL_LEN, advance_driveline, advance_monolithic, advance_mount
+from .kernels import NX, WHEEL_LEN, advance_driveline, advance_monolithic, advance_mount, torque_wave_len
 from .stability import check_model
 
 
@@ -66,7 +66,7 @@ def _isolated_origin(x_start, mode_start, n_sub, h, args):
     # a small perturbation, so that an unstable block at an equilibrium leaves it on its own
     xd = x_start[:30] + 1e-9
     wheel = np.zeros(WHEEL_LEN)
-    ok_d = advance_driveline(xd, n_sub, h, n_sub * h, np.zeros(n_w), n_w, wheel, fn1, fn2, s1, s2, mode_start.copy(),
+    ok_d = advance_driveline(xd, n_sub, h, n_sub * h, np.zeros(torque_wave_len(n_w)), n_w, wheel, fn1, fn2, s1, s2, mode_start.copy(),
                              *dargs, float(margs[0][V_RW]), np.zeros(4 * n_w), np.zeros(9))
     wave = np.zeros(4 * n_w)
     wave[:n_w] = x_start[14]

@@ -56,7 +56,7 @@ from dct_mount_sim.physics.vehicle import (
     V_VMIN,
     MountVehicleData,
 )
-from dct_mount_sim.solvers.kernels import WHEEL_LEN, advance_driveline, advance_mount
+from dct_mount_sim.solvers.kernels import WHEEL_LEN, advance_driveline, advance_mount, torque_wave_len
 
 H = 5e-7
 T_END = 0.05
@@ -124,7 +124,7 @@ def integrate(cfg, locked, damped, h=H):
     for f in fn:
         if f:
             assert static_capacity(f, dd.dp[D_CL_N], dd.dp[D_CL_R], dd.dp[D_MU_S]) > 1000.0
-    zero_wave = np.zeros(N_W)
+    zero_wave = np.zeros(torque_wave_len(N_W))
     wheel = np.zeros(WHEEL_LEN)  # wheel and housing held: angle, speed and acceleration zero
     wave = np.empty(4 * N_W)  # hub angle, speed, acceleration, housing moment
     out = np.zeros(9)

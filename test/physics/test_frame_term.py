@@ -16,7 +16,7 @@ from dct_mount_sim.params import load_config
 from dct_mount_sim.physics.steady import initial_state
 from dct_mount_sim.physics.vehicle import N_MOUNT_STATES
 from dct_mount_sim.plant import Plant
-from dct_mount_sim.solvers.kernels import NX, WHEEL_LEN, advance_driveline, full_rhs
+from dct_mount_sim.solvers.kernels import NX, WHEEL_LEN, advance_driveline, full_rhs, torque_wave_len
 from dct_mount_sim.solvers.monolithic import kernel_args
 
 CRANK_GROUP = [0, 1, 2, 3]  # crank, DMF primary, DMF secondary, clutch drum: no mesh, no clutch torque
@@ -46,7 +46,7 @@ def test_free_rotors_keep_their_absolute_speed_while_the_housing_accelerates(pla
     wheel = np.zeros(WHEEL_LEN)
     wheel[4] = psi_dd  # housing acceleration about the crank axis, no compliance term (g = 0)
     n_sub = 1000
-    ok = advance_driveline(x, n_sub, t_end / n_sub, t_end, np.zeros(n_w), n_w, wheel, 0.0, 0.0, slots[0], slots[1],
+    ok = advance_driveline(x, n_sub, t_end / n_sub, t_end, np.zeros(torque_wave_len(n_w)), n_w, wheel, 0.0, 0.0, slots[0], slots[1],
                            mode, dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness, dd.inertia, dd.sign,
                            dd.gear_table, dd.fd_table, plant.cfg.vehicle.wheel_radius_m, np.empty(4 * n_w),
                            np.zeros(9))
