@@ -99,10 +99,11 @@ def _worker_compile() -> dict:
     dargs = (dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness, dd.inertia, dd.sign, dd.gear_table, dd.fd_table,
              cfg.vehicle.wheel_radius_m)
     hs = cfg.cosim.substep_s
+    zero_torque = np.zeros(K.torque_wave_len(n_w))
     timed("advance_driveline", lambda: K.advance_driveline(x[:30].copy(), n_sub, hs, cfg.cosim.h_comm_s,
-                                                           np.zeros(K.torque_wave_len(n_w)), n_w, np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1,
+                                                           zero_torque, n_w, np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1,
                                                            init.mode.copy(), *dargs, np.zeros(4 * n_w), np.zeros(9)))
-    timed("driveline_rhs", lambda: K.driveline_rhs(x[:30].copy(), 0.0, np.zeros(K.torque_wave_len(n_w)), n_w, cfg.cosim.h_comm_s,
+    timed("driveline_rhs", lambda: K.driveline_rhs(x[:30].copy(), 0.0, zero_torque, n_w, cfg.cosim.h_comm_s,
                                                    np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1, init.mode.copy(), *dargs,
                                                    np.zeros(15), np.zeros(30), np.zeros(9)))
     timed("advance_mount", lambda: K.advance_mount(x[30:].copy(), n_sub, cfg.cosim.substep_s, cfg.cosim.h_comm_s,

@@ -167,7 +167,8 @@ class DrivelineUnit(_Base):
         rigid = cfg.mount_mode == "rigid"
         self.g_housing = 0.0 if rigid else float(mv.e_crank @ mv.minv[3:, 3:] @ mv.e_crank)
         self.inputs = (
-            PortSpec.declared("torque_waveform", self.n_w, "engine torque [N m] over this window and its linearisation"),
+            PortSpec.declared("torque_waveform", self.n_w,
+                "engine torque [N m] over this window and its linearisation"),
             PortSpec.declared("clutch_command", self.n_w, "normal force clutch 1, clutch 2 [N]"),
             PortSpec.declared("gear_command", self.n_w,
                 "gear to hold on the odd shaft (0,1,3,5,7) and even shaft (0,2,4,6,-1)"),

@@ -403,8 +403,9 @@ def driveline_rhs(xd, t_rel, torque_wave, n_w, h_comm, wheel, fn1, fn2, slot1, s
                   dp, springs, st_a, st_k, inertia, sign, gt, fd, rw, tau, dx, out):
     """Driveline-alone derivative (30,) with the engine torque from its waveform ``torque_wave``
     (:func:`torque_wave_len` values: torque, its speed and angle derivatives, the crank
-    prediction's reference) and the wheel from its extrapolation ``wheel`` (:data:`WHEEL_LEN`: t_offset, angle, speed, accel relative
-    to the powertrain housing, then the housing acceleration terms); the same as one stage
+    prediction's reference) and the wheel from its extrapolation ``wheel`` (:data:`WHEEL_LEN`:
+    t_offset, angle, speed, accel relative to the powertrain housing, then the housing
+    acceleration terms); the same as one stage
     of :func:`advance_driveline`. ``out`` gets (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w,
     alpha_crank); ``tau`` (15,) is not used (kept for the signature). Returns the wheel angle."""
     mt, inv_i, tq = _driveline_setup(gt, fd, slot1, slot2, inertia)
@@ -420,9 +421,10 @@ def advance_driveline(xd, n_sub, h, h_comm, torque_wave, n_w, wheel, fn1, fn2, s
     """Integrate the driveline over one window of ``n_sub`` RK4 steps.
 
     ``torque_wave`` (:func:`torque_wave_len` values): the engine torque of the window, corrected
-    to the driveline's own crank motion (:func:`_engine_torque_at`). ``reaction_wave`` (4 n_w,) receives the hub angle, speed, acceleration and the housing moment
-    at the ``n_w`` equally spaced instants of the window (first = window start). ``out`` (9,)
-    ends with the end-state values (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank).
+    to the driveline's own crank motion (:func:`_engine_torque_at`). ``reaction_wave`` (4 n_w,)
+    receives the hub angle, speed, acceleration and the housing moment at the ``n_w`` equally
+    spaced instants of the window (first = window start). ``out`` (9,) ends with the end-state
+    values (t_hs, m_h, t_c1, t_c2, t_e, alpha_hub, om_w, a_w, alpha_crank).
     Returns False if the state went non-finite.
     """
     mt, inv_i, tau = _driveline_setup(gt, fd, slot1, slot2, inertia)

@@ -66,8 +66,8 @@ def _isolated_origin(x_start, mode_start, n_sub, h, args):
     # a small perturbation, so that an unstable block at an equilibrium leaves it on its own
     xd = x_start[:30] + 1e-9
     wheel = np.zeros(WHEEL_LEN)
-    ok_d = advance_driveline(xd, n_sub, h, n_sub * h, np.zeros(torque_wave_len(n_w)), n_w, wheel, fn1, fn2, s1, s2, mode_start.copy(),
-                             *dargs, float(margs[0][V_RW]), np.zeros(4 * n_w), np.zeros(9))
+    ok_d = advance_driveline(xd, n_sub, h, n_sub * h, np.zeros(torque_wave_len(n_w)), n_w, wheel, fn1, fn2, s1, s2,
+                             mode_start.copy(), *dargs, float(margs[0][V_RW]), np.zeros(4 * n_w), np.zeros(9))
     wave = np.zeros(4 * n_w)
     wave[:n_w] = x_start[14]
     wave[n_w:2 * n_w] = x_start[29]

@@ -46,10 +46,10 @@ def test_free_rotors_keep_their_absolute_speed_while_the_housing_accelerates(pla
     wheel = np.zeros(WHEEL_LEN)
     wheel[4] = psi_dd  # housing acceleration about the crank axis, no compliance term (g = 0)
     n_sub = 1000
-    ok = advance_driveline(x, n_sub, t_end / n_sub, t_end, np.zeros(torque_wave_len(n_w)), n_w, wheel, 0.0, 0.0, slots[0], slots[1],
-                           mode, dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness, dd.inertia, dd.sign,
-                           dd.gear_table, dd.fd_table, plant.cfg.vehicle.wheel_radius_m, np.empty(4 * n_w),
-                           np.zeros(9))
+    ok = advance_driveline(x, n_sub, t_end / n_sub, t_end, np.zeros(torque_wave_len(n_w)), n_w, wheel, 0.0, 0.0,
+                           slots[0], slots[1], mode, dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness,
+                           dd.inertia, dd.sign, dd.gear_table, dd.fd_table, plant.cfg.vehicle.wheel_radius_m,
+                           np.empty(4 * n_w), np.zeros(9))
     assert ok
     rel = x[15 + np.array(CRANK_GROUP)]
     # relative speed = absolute (unchanged) - housing rate (psi_dd t); the frame term is not small
