@@ -99,7 +99,8 @@ def _worker_compile() -> dict:
     dargs = (dd.dp, dd.springs, dd.stage_angles, dd.stage_stiffness, dd.inertia, dd.sign, dd.gear_table, dd.fd_table,
              cfg.vehicle.wheel_radius_m)
     hs = cfg.cosim.substep_s
-    zero_torque = np.zeros(K.torque_wave_len(n_w))
+    # the torque port's length (W samples in revisions without the torque's linearisation)
+    zero_torque = np.zeros(getattr(K, "torque_wave_len", lambda w: w)(n_w))
     timed("advance_driveline", lambda: K.advance_driveline(x[:30].copy(), n_sub, hs, cfg.cosim.h_comm_s,
                                                            zero_torque, n_w, np.zeros(K.WHEEL_LEN), 0.0, 0.0, s0, s1,
                                                            init.mode.copy(), *dargs, np.zeros(4 * n_w), np.zeros(9)))
