@@ -138,6 +138,8 @@ PARAMS: tuple[Param, ...] = (
     Param("timeout_s", float, 10.0, "lockstep timeout in wall s, from the grant of tick 0 on (default 10)",
           "--timeout", to=ALL_NODES, example=30.0, positional=True),
     Param("record", bool, True, "do not start the recorder", "--no-record", dest="no_record", example=False),
+    Param("wait_for", list, (), "before tick 0, wait (up to the start-up timeout) until TOPIC has a subscriber, "
+          "e.g. a viewer's bridge on /vehicle/jerk (repeatable)", "--wait-for", example=["/vehicle/jerk"]),
     Param("backend", str, B.DEFAULT_BACKEND, "module giving load_config and build_units", "--backend",
           to=CONFIG, example=B.TESTING_BACKEND, hidden=True),
     Param("vehicle_config", str, "", "alternative vehicle YAML", "--vehicle-config", to=CONFIG,
@@ -234,6 +236,9 @@ def _validate(self) -> None:
     for o in self.overrides:
         if "=" not in o:
             raise LaunchError(f"--set {o}: expected KEY=VALUE")
+    for t in self.wait_for:
+        if not t.startswith("/") or any(c.isspace() for c in t):
+            raise LaunchError(f"wait_for: '{t}' is not an absolute topic name (e.g. /vehicle/jerk)")
     if self.h_comm_s < 0.0:
         raise LaunchError(f"h_comm_s: must be >= 0 (0 = from config), got {self.h_comm_s}")
     if self.comfort and "mount_vehicle" in self.without:
@@ -491,8 +496,11 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
         per_node["mount_vehicle"]["human_topics"] = "always"  # from tick 0, not from the next 100-tick check
         clock["followers"] = [COMFORT_NODE]
         clock["start_delay_s"] = 0.2
+    if spec.wait_for:  # someone (a viewer) must be listening before tick 0
+        clock["wait_for_subscribers"] = sorted(set(spec.wait_for))
     if spec.record:
-        clock["wait_for_subscribers"] = sorted(t for t in recorded_topics if t != T.STATUS_TOPIC)
+        clock["wait_for_subscribers"] = sorted(set(clock.get("wait_for_subscribers", []))
+                                               | {t for t in recorded_topics if t != T.STATUS_TOPIC})
         clock["start_delay_s"] = 0.2
         if spec.record_pace:
             clock["followers"] = [RECORDER_NODE] + clock.get("followers", [])

@@ -95,3 +95,20 @@ def test_launcher_sets_the_gate_delay_by_discovery_range(tmp_path):
         spec.validate()
         _, per_node = S.node_parameters(spec, tmp_path, None, {})
         assert per_node["sim_clock"]["gate_delay_s"] == delay, discovery
+
+
+def test_wait_for_topics_join_the_clocks_subscriber_wait(tmp_path):
+    """--wait-for TOPIC: sim_clock waits for a subscriber of TOPIC before tick 0 (with or without
+    the recorder's topics); a relative name is refused before anything starts."""
+    from dct_mount_sim.launch import LaunchError
+    from dct_mount_sim.launch import spec as S
+
+    base = {**{p.name: p.default for p in S.PARAMS}, "scenario": "start"}
+    for record, extra in ((False, set()), (True, {"/dct/clutch_command"})):
+        spec = S.LaunchSpec(**{**base, "record": record, "wait_for": ["/vehicle/jerk"]})
+        spec.validate()
+        _, per_node = S.node_parameters(spec, tmp_path, str(tmp_path / "bag") if record else None,
+                                        {"/dct/clutch_command": "sensor_msgs/msg/JointState"} if record else {})
+        assert set(per_node["sim_clock"]["wait_for_subscribers"]) == {"/vehicle/jerk"} | extra
+    with pytest.raises(LaunchError, match="wait_for: 'vehicle/jerk' is not an absolute topic name"):
+        S.LaunchSpec(**{**base, "wait_for": ["vehicle/jerk"]}).validate()
