@@ -189,20 +189,14 @@ class Controller:
             clock = [-1]
 
             def on_input(i, ot):
-                slot = 2 if ot.field == "position" else 4
-                fast = cdr.PortCodec(ot.names, ot.field, ot.size)  # the layout the node set writes
+                codec = cdr.PortCodec(ot.names, ot.field, ot.size)
 
                 def cb(data: bytes):
-                    quick = fast.decode_vector(data)
-                    if quick is not None:
-                        ns, v = quick
-                    else:
-                        try:
-                            decoded = cdr.decode_joint_state(data)
-                        except (ValueError, IndexError, UnicodeDecodeError) as exc:
-                            self._fail(f"{self.unit}: malformed JointState on {ot.topic} (from {ot.unit}): {exc}")
-                            return
-                        ns, v = decoded[0], decoded[slot]
+                    try:
+                        ns, v, _wrong_frame = codec.decode_port(data)
+                    except cdr.MALFORMED as exc:
+                        self._fail(f"{self.unit}: malformed JointState on {ot.topic} (from {ot.unit}): {exc}")
+                        return
                     k, rem = divmod(ns, self.h_ns)
                     if rem:
                         self._fail(f"{self.unit}: message on {ot.topic} (from {ot.unit}) has stamp not a multiple "

@@ -119,6 +119,20 @@ class PortCodec(JointStateCodec):
         (:meth:`JointStateCodec.decode_fast`)."""
         return self.decode_fast(data, self.which)
 
+    def decode_port(self, data: bytes):
+        """``(stamp ns, vector, frame_id set)`` of any JointState on this port: this layout by
+        :meth:`decode_vector` (its frame id is empty), anything else by :func:`decode_joint_state`
+        (the vector from ``field``). Malformed bytes raise one of :data:`MALFORMED`."""
+        quick = self.decode_fast(data, self.which)
+        if quick is not None:
+            return quick[0], quick[1], False
+        decoded = decode_joint_state(data)
+        return decoded[0], decoded[2 if self.which == 0 else 4], bool(decode_frame_id(data))
+
+
+MALFORMED = (ValueError, IndexError, UnicodeDecodeError)
+"""What decoding malformed CDR bytes raises."""
+
 
 def decode_stamp(data: bytes) -> int:
     """``header.stamp`` in nanoseconds of any message that starts with a Header (or a Clock)."""

@@ -188,23 +188,16 @@ class Participant(Agent):
         h = self.h_ns
         buf = self._in_buf[i]
         field, size, producer = ot.field, ot.size, ot.unit
-        slot = 2 if field == "position" else 4
-        # the layout our own producers write; anything else goes through the generic decoder
-        fast = cdr.PortCodec(ot.names, field, size)
+        codec = cdr.PortCodec(ot.names, field, size)
 
         def handler(data: bytes):
-            quick = fast.decode_vector(data)
-            if quick is not None:
-                ns, v = quick
-            else:
-                try:
-                    decoded = cdr.decode_joint_state(data)
-                    if cdr.decode_frame_id(data):
-                        self.wrong_frame += 1  # values used all the same
-                except (ValueError, IndexError, UnicodeDecodeError) as exc:
-                    self._fail(f"{self.name}: malformed JointState on {topic} (from {producer}): {exc}")
-                    return
-                ns, v = decoded[0], decoded[slot]
+            try:
+                ns, v, wrong_frame = codec.decode_port(data)
+            except cdr.MALFORMED as exc:
+                self._fail(f"{self.name}: malformed JointState on {topic} (from {producer}): {exc}")
+                return
+            if wrong_frame:
+                self.wrong_frame += 1  # values used all the same
             k, rem = divmod(ns, h)
             if rem:
                 self._fail(f"{self.name}: message on {topic} (from {producer}) has stamp "
