@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import tempfile
 from pathlib import Path
 
 from .spec import LaunchError
@@ -36,8 +37,6 @@ class DomainTaken(LaunchError):
 
 def lock_path(domain_id: int) -> Path:
     """The lock file of ``domain_id``."""
-    import tempfile
-
     base = LOCK_DIR if LOCK_DIR is not None else Path(tempfile.gettempdir())
     return base / f"dct_mount_sim-domain-{int(domain_id)}.lock"
 

@@ -496,11 +496,11 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
         per_node["mount_vehicle"]["human_topics"] = "always"  # from tick 0, not from the next 100-tick check
         clock["followers"] = [COMFORT_NODE]
         clock["start_delay_s"] = 0.2
-    if spec.wait_for:  # someone (a viewer) must be listening before tick 0
-        clock["wait_for_subscribers"] = sorted(set(spec.wait_for))
+    # tick 0 waits for the asked-for listeners (a viewer) and for the recorder's subscriptions
+    waits = set(spec.wait_for) | ({t for t in recorded_topics if t != T.STATUS_TOPIC} if spec.record else set())
+    if waits:
+        clock["wait_for_subscribers"] = sorted(waits)
     if spec.record:
-        clock["wait_for_subscribers"] = sorted(set(clock.get("wait_for_subscribers", []))
-                                               | {t for t in recorded_topics if t != T.STATUS_TOPIC})
         clock["start_delay_s"] = 0.2
         if spec.record_pace:
             clock["followers"] = [RECORDER_NODE] + clock.get("followers", [])
