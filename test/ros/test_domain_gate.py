@@ -74,8 +74,11 @@ def test_a_gate_that_never_opens_fails_naming_it(tmp_path):
 def test_sim_clock_opens_the_gate_only_on_a_free_domain(tmp_path):
     cfg, units = _setup()
     gate = tmp_path / "domain_clear"
-    with pytest.raises(DomainConflict, match="another node set"):
+    with pytest.raises(DomainConflict, match="another node set is on ROS_DOMAIN_ID .*: /clock is published by "
+                                             "node 'sim_clock'; refusing to start"):
         SimClock(StandInNode({T.CLOCK_TOPIC: ["sim_clock"]}), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
+    with pytest.raises(DomainConflict, match="/sim/status is published by node 'other/sim_clock'"):
+        SimClock(StandInNode({T.STATUS_TOPIC: ["other/sim_clock"]}), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
     assert not gate.exists()
     clock = SimClock(StandInNode(), cfg, units, B.n_ticks(cfg), domain_gate=str(gate))
     clock.poll(time.monotonic())
