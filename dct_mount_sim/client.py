@@ -331,13 +331,43 @@ class Controller:
         return self.exit_code
 
 
+class StampGaps:
+    """Messages missing from one topic's stamps. The topic's period is its most frequent step
+    between successive stamps; a step of ``m`` periods misses ``m - 1`` messages. Shorter steps
+    (a last message off the period, e.g. at the end of a run with ``human_period_ticks``), steps
+    back (a looped replay) and repeats miss none."""
+
+    def __init__(self):
+        self.count = 0
+        self._prev: int | None = None
+        self._steps: dict[int, int] = {}  # step [ns] -> how often
+
+    def add(self, ns: int) -> None:
+        self.count += 1
+        if self._prev is not None and ns > self._prev:
+            step = ns - self._prev
+            self._steps[step] = self._steps.get(step, 0) + 1
+        self._prev = ns
+
+    @property
+    def period_ns(self) -> int:
+        return max(self._steps, key=lambda st: (self._steps[st], -st)) if self._steps else 0
+
+    @property
+    def missing(self) -> int:
+        period = self.period_ns
+        return sum(n * max(0, round(st / period) - 1) for st, n in self._steps.items()) if period else 0
+
+
 class Monitor:
     """Base class of a passive listener; set :attr:`topics` and write :meth:`on_message`.
 
     ``topics`` maps topic name -> message class (``{"/vehicle/jerk": Vector3Stamped}``).
     :meth:`run` spins until the run's end (``/sim/status`` ``sim_clock`` ``finished`` or an
     ERROR), ``duration_s`` of sim time, or ``timeout_s`` wall seconds without any message; it then
-    drains and calls :meth:`finish`.
+    drains and calls :meth:`finish`. A listener that fell behind loses messages (its queue keeps
+    the last 1000): :attr:`missing` counts them per topic from the gaps in the stamps
+    (:class:`StampGaps`), and :meth:`run` then ends with 3, :attr:`end_reason` naming the topic.
     """
 
     topics: dict = {}
@@ -350,6 +380,12 @@ class Monitor:
         self.timeout_s = float(timeout_s)
         self.end_reason: str | None = None
         self.t_last = 0.0
+        self.gaps: dict[str, StampGaps] = {}
+
+    @property
+    def missing(self) -> dict[str, int]:
+        """Messages missing per topic (topics without a gap left out)."""
+        return {t: g.missing for t, g in self.gaps.items() if g.missing}
 
     def on_message(self, topic: str, msg, t: float) -> None:
         """One message; ``t`` = ``header.stamp`` in s (sim time)."""
@@ -362,8 +398,8 @@ class Monitor:
         """Called once at the end, after the drain."""
 
     def run(self, args=None) -> int:
-        """Listen until the end; returns 0 (finished or duration reached), 3 (node set error or timeout),
-        130 (Ctrl-C)."""
+        """Listen until the end; returns 0 (finished or duration reached), 3 (node set error, timeout
+        or lost messages), 130 (Ctrl-C)."""
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -378,9 +414,12 @@ class Monitor:
         code = [EXIT_OK]
 
         def on_topic(topic):
+            gaps = self.gaps.setdefault(topic, StampGaps())
+
             def cb(msg):
                 last_msg[0] = time.monotonic()
                 s = msg.header.stamp
+                gaps.add(s.sec * NS + s.nanosec)
                 t = s.sec + s.nanosec * 1e-9
                 self.t_last = max(self.t_last, t)
                 self.on_message(topic, msg, t)
@@ -411,6 +450,13 @@ class Monitor:
             last_msg[0] = time.monotonic()
             while rclpy.ok() and time.monotonic() - last_msg[0] < self.drain_s:
                 rclpy.spin_once(node, timeout_sec=0.05)
+            lost = self.missing
+            if lost and code[0] == EXIT_OK:  # a result from part of the messages may be wrong
+                topic, n = max(lost.items(), key=lambda kv: kv[1])
+                g = self.gaps[topic]
+                self.end_reason, code[0] = (
+                    f"lost {n} of {g.count + n} messages on {topic} (stamps every {g.period_ns / 1e6:g} ms): "
+                    "the listener fell behind; replay slower (--rate) or do less per message"), EXIT_LOCKSTEP
             self.finish()
         except KeyboardInterrupt:
             self.end_reason, code[0] = "interrupted", 130
