@@ -46,6 +46,9 @@ def run_launch(args: argparse.Namespace) -> int:
         print(f"launch: scenario {args.scenario}, {mode}, ROS_DOMAIN_ID={handle.domain_id}, "
               f"rtf {args.rtf:g}" + (f", recording to {handle.recording_path}" if handle.recording_path else ""),
               flush=True)
+        if handle.without:  # tick 0 waits for them: say so, the launch would look idle otherwise
+            print(f"launch: tick 0 waits for the outside participant(s) {', '.join(handle.without)} "
+                  f"(start them now; at most {spec.startup_timeout_s:g} s)", flush=True)
         rc = handle.wait()
     finally:
         for s, h in previous.items():
