@@ -16,7 +16,7 @@ engine:
       - [120.0, 150.0, 190.0, 230.0, 250.0, 250.0, 240.0, 220.0, 170.0]
     source: "assumption: mean-torque map of a 1.8 L turbo four-cylinder, rows = map_throttle, cols = map_speed_rpm"
   harmonic_orders: {value: [2.0, 4.0, 6.0], source: "paper eq. (1); four-cylinder firing orders"}
-  harmonic_amplitudes: {value: [1.3, 0.4, 0.15], source: "relative to the indicated torque (net map torque minus the closed-throttle row; docs/model.md, Engine); order 2 the paper's eq. (15) value 1.3 (docs/studies.md, Calibration record: the launch fit gives 1.03661 together with a clutch ramp on which the co-simulation and the monolithic solver disagree), orders 4, 6 assumption"}
+  harmonic_amplitudes: {value: [1.57035, 0.4, 0.15], source: "relative to the indicated torque (net map torque minus the closed-throttle row; docs/model.md, Engine); order 2 calibrated with the mesh ripple inside the search range 0.6-1.6 around the paper's eq. (15) value 1.3 (docs/studies.md, Calibration record), orders 4, 6 assumption"}
   harmonic_phases_rad: {value: [0.0, 0.0, 0.0], source: "assumption"}
   reciprocating_mass_kg: {value: 0.55, source: "assumption: piston, pin and rod share per cylinder"}
   crank_radius_m: {value: 0.0435, source: "public sources (docs/model.md, Values from public sources): 43-44 mm for a 1.8 L four-cylinder"}
@@ -80,7 +80,7 @@ gears:
   helix_angle_rad: {value: 0.436332, source: "assumption: 25 deg, inside the 20-35 deg of passenger-car transmission gears (Naunheimer et al., Automotive Transmissions, 2nd ed. 2011, gear design); with the face widths it gives the contact and overlap ratios of every pair (docs/model.md, Gears); 0 = the paper's spur gears"}
   face_width_m: {value: 0.020, source: "assumption: shifting-gear face width of a compact passenger-car DCT (15-25 mm)"}
   final_drive_face_width_m: {value: 0.025, source: "assumption: final-drive face width, wider than the shifting gears for the higher torque"}
-  mesh_harmonics: {value: 0, source: "assumption: constant mean stiffness of eq. (9) by default, the stiffness the calibration was fitted with; 3 keeps the geometric ripple (docs/model.md, Gears: why the default is the mean stiffness)"}
+  mesh_harmonics: {value: 3, source: "assumption: three Fourier terms of eq. (9), the geometric ripple of each pair (docs/model.md, Gears, ripple per gear pair); 0 = the constant mean stiffness"}
   mesh_damping_ratio: {value: 0.03, source: "public sources: gear-mesh damping ratios 0.03-0.17 (Kasuba and Evans 1981), the low end: on each mesh's mode in the assembled chain (docs/model.md, Gears); 0.05 needs solver steps below 6.5e-6 s (the damped ring gear)"}
 
 mount:
@@ -113,7 +113,12 @@ mount:
 vehicle:
   body_mass_kg: {value: 1620.0, source: "Table A1 m_v"}
   wheel_radius_m: {value: 0.35, source: "Table A1 r_w"}
-  tire_slip_damping_n_m_s_per_rad: {value: 120.0, source: "assumption: tyre longitudinal-slip damping lumped in parallel with c_10; gives the locked-driveline shuffle mode about 5 % damping (docs/model.md)"}
+  tyre_model: {value: rigid, source: "assumption: rolling without slip plus the lumped slip damper below, the model the calibration is fitted with; slip = the driven wheels slip with a relaxation length (Pacejka, Tyre and Vehicle Dynamics; docs/model.md, Tyre: why rigid is the default)"}
+  tyre_slip_stiffness_n: {value: 1.43e5, source: "both driven (front) tyres: 15 x the static front-axle load 0.6 x 1620 kg x 9.81 m/s^2 = 9.5 kN (assumption: 60 % front load); Pacejka: C_kappa about 10-20 times the wheel load for a passenger-car tyre, 15 the middle"}
+  tyre_relaxation_length_m: {value: 0.3, source: "Pacejka: longitudinal relaxation length about 0.1-0.5 m at low speed; the middle value"}
+  tyre_slip_min_speed_m_per_s: {value: 0.1, source: "assumption: regularisation of |v| in the transient-slip equation (smooth at standstill)"}
+  driven_wheel_inertia_fraction: {value: 0.5, source: "assumption: two equal wheels of four are driven; the other two roll with the body"}
+  tire_slip_damping_n_m_s_per_rad: {value: 120.0, source: "assumption, rigid tyre model only: tyre longitudinal-slip damping lumped in parallel with c_10; gives the locked-driveline shuffle mode 1.4-3.5 % damping (docs/model.md, Tyre); the slip model gets its damping from the slip and adds nothing"}
   wheel_inertia_kg_m2: {value: 4.0, source: "derived: Table A1 I_v - m_v r_w^2 = 202.45 - 198.45"}
   drag_coefficient: {value: 0.328, source: "Table A1 C_D"}
   frontal_area_m2: {value: 2.12, source: "Table A1 A"}

@@ -90,7 +90,7 @@ gears:
   helix_angle_rad: {value: 0.436332, source: "assumption: 25 deg, inside the 20-35 deg of passenger-car transmission gears (Naunheimer et al., Automotive Transmissions, 2nd ed. 2011, gear design); with the face widths it gives the contact and overlap ratios of every pair (docs/model.md, Gears); 0 = the paper's spur gears"}
   face_width_m: {value: 0.020, source: "assumption: shifting-gear face width of a compact passenger-car DCT (15-25 mm)"}
   final_drive_face_width_m: {value: 0.025, source: "assumption: final-drive face width, wider than the shifting gears for the higher torque"}
-  mesh_harmonics: {value: 0, source: "assumption: constant mean stiffness of eq. (9) by default, the stiffness the calibration was fitted with; 3 keeps the geometric ripple (docs/model.md, Gears: why the default is the mean stiffness)"}
+  mesh_harmonics: {value: 0, source: "assumption: the constant mean stiffness of eq. (9) this geometry was calibrated with (the default configuration keeps the ripple, 3 terms; docs/model.md, Gears)"}
   mesh_damping_ratio: {value: 0.03, source: "public sources: gear-mesh damping ratios 0.03-0.17 (Kasuba and Evans 1981), the low end: on each mesh's mode in the assembled chain (docs/model.md, Gears); 0.05 needs solver steps below 6.5e-6 s (the damped ring gear)"}
 
 mount:

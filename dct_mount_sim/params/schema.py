@@ -142,8 +142,8 @@ class VehicleParams:
     gravity_m_per_s2: float
     # tyre model (docs/model.md, "Tyre"): ``rigid`` = rolling without slip plus the lumped slip
     # damper on c_10; ``slip`` = the wheel is its own DOF, F_x = C_kappa kappa with the transient
-    # slip sigma dkappa/dt + sqrt(v^2 + v_min^2) kappa = omega_w r_w - v. The defaults live here,
-    # not in config/vehicle.yaml (sources in docs/model.md).
+    # slip sigma dkappa/dt + sqrt(v^2 + v_min^2) kappa = omega_w r_w - v. config/vehicle.yaml sets
+    # them with their sources; these defaults serve a vehicle file that leaves them out.
     tyre_model: str = "rigid"
     # driven axle (both front tyres): 15 x the static front-axle load (0.6 x 1620 kg x 9.81 m/s^2
     # = 9.5 kN), Pacejka, Tyre and Vehicle Dynamics: C_kappa ~ 10-20 F_z for a passenger-car tyre

@@ -21,11 +21,12 @@ TOLERANCE = 0.05  # relative error of each window metric at the default communic
     # the wheel's own DOF crosses the half-shaft cut
     ("start", ("vehicle.tyre_model=slip",)), ("shift", ("vehicle.tyre_model=slip",)),
     ("tip_in_out", ("vehicle.tyre_model=slip",)),
-    # mesh-frequency jerk: needs the runners' slow states together
-    ("start", ("gears.mesh_harmonics=3",)), ("shift", ("gears.mesh_harmonics=3",)),
-    ("tip_in_out", ("gears.mesh_harmonics=3",)),
+    # the constant mean mesh stiffness (the default has the ripple, whose mesh-frequency jerk needs
+    # the runners' slow states together)
+    ("start", ("gears.mesh_harmonics=0",)), ("shift", ("gears.mesh_harmonics=0",)),
+    ("tip_in_out", ("gears.mesh_harmonics=0",)),
 ], ids=["start", "shift", "tip_in_out", "start-slip_tyre", "shift-slip_tyre", "tip_in_out-slip_tyre",
-        "start-mesh_ripple", "shift-mesh_ripple", "tip_in_out-mesh_ripple"])
+        "start-mean_stiffness", "shift-mean_stiffness", "tip_in_out-mean_stiffness"])
 @pytest.mark.parametrize("no_mount", [False, True], ids=["6dof", "rigid"])
 def test_metrics_agree(scenario, overrides, no_mount):
     cfg = load_config(scenario, list(overrides), no_mount=no_mount)

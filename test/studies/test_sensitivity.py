@@ -61,8 +61,10 @@ def test_sobol_cli_on_the_simulator(tmp_path, capsys):
     amp = doc["indices"]["launch.jerk_amplitude_m_s3"]["factors"]
     for f in doc["factors"]:
         assert set(amp[f]) == {"S1", "S1_conf", "ST", "ST_conf"}
-    # a stiffness range of 4x moves the launch jerk more than a 9-cm mount shift (Fig. 9a effect)
-    assert amp["mount.stiffness_scale"]["ST"] > amp["left_position"]["ST"]
+    # a stiffness range of 4x moves the launch jerk more than a 9-cm / 10-cm shift of the left mount
+    # (Fig. 9a effect): compared on the main effects; with the mesh ripple the window maximum also
+    # carries a part that varies irregularly with every key, which the total indices share out
+    assert amp["mount.stiffness_scale"]["S1"] > amp["left_position"]["S1"] + 0.2
     assert "S1 95% CI" in out and "launch.jerk_amplitude_m_s3" in out
     assert_png(png)
 
