@@ -132,6 +132,15 @@ class Row:
     """The window's driveability values (:data:`DRIVE_SUMMARY` keys; docs/metrics.md)."""
 
 
+CALIBRATION_GOALS = (
+    ("start.launch.6dof", 0.75, 1.25, "start with mount within 25 % of the paper's"),
+    ("start.launch.rigid", 0.5, 2.0, "start without mount within a factor 2 of the paper's"),
+)
+"""Goals of the recalibration on the plausible layout: (row id, lowest and highest ratio ours /
+paper, text). With the direction of every row and the rising de-trended launch frequency they make
+the report's "Calibration goals" list."""
+
+
 CALIBRATION_TARGETS = ("start.launch.6dof", "start.launch.rigid", "shift.shift.6dof", "shift.shift.rigid",
                        "shift.after_shift.6dof", "shift.after_shift.rigid")
 """Rows that the adopted calibrations (of the default layout and of the fitted-geometry variant) fitted;
@@ -291,6 +300,32 @@ def drive_rows(report: Report) -> list[list[str]]:
     return out
 
 
+def _rising(report: Report) -> bool | None:
+    doms = [report.row(rid).dominant_detrended_hz for rid in STIFFNESS_SWEEP]
+    if any(d is None for d in doms):
+        return None
+    return all(b > a for a, b in zip(doms, doms[1:], strict=False))
+
+
+def goal_lines(report: Report, n_yes: int, n_checked: int) -> list[str]:
+    """The "Calibration goals" list: each goal, the figure reached and met / **not met**."""
+    def verdict(ok):
+        return "met" if ok else "**not met**"
+    out = ["Calibration goals (the reasons for a goal not met and the best figures found: docs/studies.md,",
+           "Calibration record):", ""]
+    for rid, lo, hi, text in CALIBRATION_GOALS:
+        r = report.row(rid)
+        ok = r.ratio is not None and lo <= r.ratio <= hi
+        out.append(f"* {text}: {fmt_num(r.ours)} against {fmt_num(r.target.paper, 3)} "
+                   f"(ratio {fmt_num(r.ratio, 3)}): {verdict(ok)}")
+    out.append(f"* every checked row in the paper's direction: {n_yes} of {n_checked}: "
+               f"{verdict(n_yes == n_checked)}")
+    rising = _rising(report)
+    if rising is not None:
+        out.append(f"* de-trended launch frequency rising with stiffness: {verdict(rising)}")
+    return out
+
+
 def markdown(report: Report) -> str:
     """``docs/validation.md`` (deterministic)."""
     lines = [
@@ -342,6 +377,10 @@ def markdown(report: Report) -> str:
             f"{_case_text(r.target)} ({r.target.window}) {fmt_num(r.ours)} against {fmt_num(r.target.paper, 3)}"
             for r in report.rows if r.ratio is not None and not 0.5 <= r.ratio <= 2.0) or "none")
         + ". The reasons, and the goals the calibration did not reach: docs/studies.md, Calibration record.",
+        "",
+    ]
+    lines += goal_lines(report, n_yes, len(ok))
+    lines += [
         "",
         "## Dominant jerk frequency in the start stiffness sweep",
         "",

@@ -85,6 +85,29 @@ def test_rows_ratio_and_direction():
     assert "validate --write docs/validation.md" not in variant
 
 
+def test_calibration_goals_say_met_or_not_met():
+    rows = {r.target.id: r for r in V.build_rows(V.PAPER_TARGETS, fake_results())}
+    md = V.markdown(V.Report(list(rows.values()), "abc"))
+    assert "* start with mount within 25 % of the paper's: 50 against 54 (ratio 0.926): met" in md
+    assert "* start without mount within a factor 2 of the paper's: 5 against 4 (ratio 1.25): met" in md
+    assert "* every checked row in the paper's direction: 12 of 13: **not met**" in md  # the after_shift row
+    assert "* de-trended launch frequency rising with stiffness: met" in md
+    low = fake_results()
+    for t in V.PAPER_TARGETS:
+        if t.id == "start.launch.6dof":
+            low[t.run_key]["metrics"][t.window][t.metric] = 35.0  # 0.648 of 54: outside 25 %
+    rows = {r.target.id: r for r in V.build_rows(V.PAPER_TARGETS, low)}
+    md = V.markdown(V.Report(list(rows.values()), "abc"))
+    assert "* start with mount within 25 % of the paper's: 35 against 54 (ratio 0.648): **not met**" in md
+    # a failed run is a goal not met, not an error of the report
+    key = next(t.run_key for t in V.PAPER_TARGETS if t.id == "start.launch.rigid")
+    rows = {r.target.id: r for r in V.build_rows(V.PAPER_TARGETS, fake_results(fail_key=key))}
+    md = V.markdown(V.Report(list(rows.values()), "abc"))
+    assert "* start without mount within a factor 2 of the paper's:" in md
+    assert md.split("* start without mount within a factor 2 of the paper's:", 1)[1].split("\n", 1)[0].endswith(
+        "**not met**")
+
+
 def test_failed_run_is_shown():
     key = next(t.run_key for t in V.PAPER_TARGETS if t.id == "start.launch.6dof@k=3")
     rows = {r.target.id: r for r in V.build_rows(V.PAPER_TARGETS, fake_results(fail_key=key))}
