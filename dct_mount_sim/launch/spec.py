@@ -168,6 +168,10 @@ PARAMS: tuple[Param, ...] = (
     Param("bags_root", str, "bags", "parent of the default recording folder", None, example="elsewhere"),
     Param("record_pace", bool, True, "run the recorder through dct_mount_sim.ros.recorder_driver and let "
           "sim_clock keep pace with it (complete recordings); False = plain recorder node", None, example=False),
+    Param("recorder_feed", bool, True, f"the recorder takes the human-facing messages from {T.FEED_TOPIC} (one "
+          "message per burst and node), and their own topics are published only while someone else subscribes; "
+          "False = the recorder subscribes to every human-facing topic (docs/lockstep.md)", None, to=PARTICIPANTS,
+          example=False),
     Param("command_status", bool, None, "participants report rejected / stale / wrong-frame inputs on "
           "/sim/status (None = the node default)", None, to=PARTICIPANTS, example=False),
     Param("comfort", bool, False, "also run the comfort node: live driveability values on /vehicle/comfort "
@@ -472,8 +476,13 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
     common = {"config_file": str(run_dir / RESOLVED_CONFIG), "use_sim_time": True,
               "domain_gate": str(run_dir / DOMAIN_GATE)}
     participants = [u for u in B.UNIT_NAMES if u not in spec.without]
+    # with the feed the recorder does not subscribe to the human-facing topics: they are published
+    # while someone else does ("auto"), and from tick 0 on for a node whose topic tick 0 waits for
+    fed = spec.record and spec.recorder_feed
+    waited = {h.unit for h in T.HUMAN_TOPICS if h.topic in spec.wait_for}
     per_node = {u: {"results_dir": str(run_dir / "results"),
-                    "human_topics": "always" if spec.record else "auto", "wait_for_recorder": bool(spec.record)}
+                    "human_topics": "always" if (spec.record and not fed) or u in waited else "auto",
+                    "wait_for_recorder": bool(spec.record)}
                 for u in participants}
     # with localhost discovery the launcher's domain lock (launch.domain_lock) has decided that no
     # other node set runs here: the gate opens on sim_clock's first check
@@ -497,7 +506,11 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
         clock["followers"] = [COMFORT_NODE]
         clock["start_delay_s"] = 0.2
     # tick 0 waits for the asked-for listeners (a viewer) and for the recorder's subscriptions
-    waits = set(spec.wait_for) | ({t for t in recorded_topics if t != T.STATUS_TOPIC} if spec.record else set())
+    fed_topics = [t for t in recorded_topics if t in T.HUMAN_TOPIC_NAMES] if fed else []
+    waits = set(spec.wait_for) | ({t for t in recorded_topics if t != T.STATUS_TOPIC and t not in fed_topics}
+                                  if spec.record else set())
+    if any(h.unit in participants for h in T.HUMAN_TOPICS if h.topic in fed_topics):
+        waits.add(T.FEED_TOPIC)
     if waits:
         clock["wait_for_subscribers"] = sorted(waits)
     if spec.record:
@@ -505,6 +518,7 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
         if spec.record_pace:
             clock["followers"] = [RECORDER_NODE] + clock.get("followers", [])
         per_node[RECORDER_NODE] = {"topics": list(recorded_topics), "topic_types": list(recorded_topics.values()),
+                                   **({"fed_topics": fed_topics} if fed_topics else {}),
                                    "output_dir": str(Path(recording_path).parent),
                                    "bag_name": Path(recording_path).name}
     return common, per_node

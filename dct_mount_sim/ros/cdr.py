@@ -214,3 +214,53 @@ def encode_clock(ns: int) -> bytes:
 
 
 ODOM_DOUBLES = 7 + 36 + 6 + 36
+
+
+# the recorder feed (topics.FEED_TOPIC) --------------------------------------------------------
+_FEED_PREFIX = HEADER + _U32.pack(0) + _U32.pack(0)  # MultiArrayLayout: no dims, data_offset 0
+
+
+def feed_entry_prefix(topic: str) -> bytes:
+    """The bytes that start every feed entry of ``topic``: ``uint8`` name length, the name."""
+    name = topic.encode()
+    if not 0 < len(name) < 256:
+        raise ValueError(f"feed entry: topic name of {len(name)} bytes (1..255 allowed): {topic!r}")
+    return bytes([len(name)]) + name
+
+
+def feed_entry(prefix: bytes, data: bytes) -> bytes:
+    """One feed entry: ``prefix`` (:func:`feed_entry_prefix`), ``uint32`` length, the CDR bytes."""
+    return prefix + _U32.pack(len(data)) + data
+
+
+def encode_feed(entries) -> bytes:
+    """Serialised ``std_msgs/UInt8MultiArray`` whose ``data`` is the concatenated ``entries``
+    (:func:`feed_entry`), in publication order."""
+    payload = b"".join(entries)
+    return _FEED_PREFIX + _U32.pack(len(payload)) + payload
+
+
+def decode_feed(data: bytes) -> list[tuple[str, bytes]]:
+    """``[(topic, CDR bytes)]`` of a serialised feed message, in order; malformed bytes raise
+    ``ValueError``."""
+    if len(data) < 16 or data[:4] != HEADER or _U32.unpack_from(data, 4)[0] != 0:
+        raise ValueError("recorder feed: not a UInt8MultiArray without dimensions")
+    (n,) = _U32.unpack_from(data, 12)
+    pos, end = 16, 16 + n
+    if not 0 <= len(data) - end < 4:  # a taken message is padded to a multiple of 4 bytes
+        raise ValueError(f"recorder feed: data of {n} bytes in a message of {len(data)}")
+    mv = memoryview(data)
+    out = []
+    while pos < end:
+        k = data[pos]
+        topic = bytes(mv[pos + 1:pos + 1 + k]).decode()
+        pos += 1 + k
+        if pos + 4 > end:
+            raise ValueError("recorder feed: entry cut short")
+        (size,) = _U32.unpack_from(data, pos)
+        pos += 4
+        if pos + size > end:
+            raise ValueError("recorder feed: entry cut short")
+        out.append((topic, bytes(mv[pos:pos + size])))
+        pos += size
+    return out

@@ -26,6 +26,7 @@ QOS_TEXT = {
     "clock": "reliable, volatile, keep last 10",
     "status": "reliable, volatile, keep last 10",
     "progress": "reliable, transient local, keep last 100",
+    "feed": f"reliable, volatile, keep last {T.FEED_QOS_DEPTH}",
 }
 """QoS of each topic kind, as the profile functions of :mod:`dct_mount_sim.ros.topics` build it
 (``test/users/test_interface_doc.py`` checks the two agree)."""
@@ -62,10 +63,13 @@ def describe(scenario: str = "start") -> dict:
                               "read_by": sorted(readers.get(pname, [])), "fields": fields})
             bundles.append({"topic": ot.topic, "unit": uname, "array": ot.field, "names": list(ot.names),
                             "size": ot.size, "ports": ports})
-    for h in T.HUMAN_TOPICS:
+    for h in T.HUMAN_TOPICS:  # the recorder takes them from the feed (below)
         topics.append({"topic": h.topic, "type": h.type_name, "kind": "human", "qos": QOS_TEXT["human"],
-                       "publishers": [h.unit], "subscribers": ["recorder"], "content": h.description,
+                       "publishers": [h.unit], "subscribers": [], "content": h.description,
                        "frame": h.frame})
+    topics.append({"topic": T.FEED_TOPIC, "type": T.UINT8_MULTI_ARRAY, "kind": "feed", "qos": QOS_TEXT["feed"],
+                   "publishers": sorted({h.unit for h in T.HUMAN_TOPICS}, key=list(units).index),
+                   "subscribers": ["recorder"]})
     participants = list(units)
     topics.append({"topic": T.CLOCK_TOPIC, "type": T.CLOCK, "kind": "clock", "qos": QOS_TEXT["clock"],
                    "publishers": ["sim_clock"], "subscribers": participants + ["recorder"]})

@@ -96,6 +96,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
         node.destroy_subscription(s)
     subs = list(node.subscriptions)
 
+    feed_sub = node.feed_subscription
+
     def plan(subs):
         """Per subscription (sub, handle, msg_type, raw, topic, kind, recorded): the property
         lookups done once (each costs a call into rclpy's C layer)."""
@@ -104,6 +106,7 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
         for s in subs:
             topic = s.topic_name
             kind = ("follow" if topic == follow and s.raw else "time" if is_time_source(s)
+                    else "feed" if s is feed_sub
                     else "stamped" if s.raw and topic in stamped_topics else "other")
             out.append((s, s.handle, s.msg_type, s.raw, topic, kind, recorded.get(id(s)) == topic))
         return out
@@ -150,6 +153,10 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                         elif kind == "stamped":
                             newest_raw[topic] = taken[0]  # decoded only when idle (below)
                             took_data = True
+                        elif kind == "feed":  # the human-facing messages of a burst, each into its topic
+                            node.record_feed(taken[0], override_ns[0] if sim_time else time.time_ns())
+                            took_data = True
+                            continue
                         if recorded:
                             # = the subscription callback with the clock's now(): the override
                             # under sim time, the system time otherwise
@@ -160,6 +167,8 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                 if took_data:
                     last_data_wall = now
                 quiet = now - last_data_wall >= QUIET_S
+                if quiet and node.newest_fed:
+                    newest_raw.update(node.newest_fed)
                 if quiet and newest_raw:
                     # no data for QUIET_S with everything taken, but the followed topic may lag
                     # (e.g. an external controller discovered after it had published its first

@@ -14,6 +14,11 @@ output_dir : string
 bag_name : string
     Bag folder name; the MCAP file is ``<output_dir>/<bag_name>/<bag_name>.mcap``. Default
     ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time at start). The folder must not exist or be empty.
+fed_topics : string[]
+    Entries of ``topics`` that arrive in the node set's feed (``/sim/recorder_feed``: one
+    ``std_msgs/UInt8MultiArray`` per burst and node, carrying that burst's human-facing
+    messages, :func:`dct_mount_sim.ros.cdr.decode_feed`) instead of their own subscription.
+    Default empty: every topic is subscribed.
 use_sim_time : bool
     Standard rclpy parameter; set it true in normal use so that log times are sim time.
 
@@ -28,6 +33,9 @@ Behaviour
   ``/dct/gear_command``, ``/engine/torque_request`` are subscribed once a publisher is seen
   (checked every 0.05 s): transient local when every publisher offers it, so that what they sent
   before the recorder matched (an outside controller's stamp 0) is recorded too; else volatile.
+* A feed message is unpacked and each entry of a fed topic is written as a message of its own
+  topic (same bytes, the log time of the feed message), in the order of the feed; the feed
+  topic itself is not recorded.
 * A topic enters the bag with its first message, with the QoS offered by the publishers seen
   in the graph at that moment; a subscribed topic that has publishers but no message by the
   end is added at close with a zero count.
@@ -61,7 +69,8 @@ from dct_mount_sim.recording.bag_writer import BagWriter, default_bag_name
 from dct_mount_sim.recording.errors import BagError, BagWriteError
 from dct_mount_sim.recording.qos import qos_to_dict
 from dct_mount_sim.recording.topics import DEFAULT_TOPICS
-from dct_mount_sim.ros.topics import COMMAND_PORTS
+from dct_mount_sim.ros import cdr
+from dct_mount_sim.ros.topics import COMMAND_PORTS, FEED_TOPIC, feed_qos
 
 SUBSCRIPTION_DEPTH = 1000
 EXIT_WRITE_FAILED = 3
@@ -116,6 +125,8 @@ class Recorder(Node):
                                     "Fully qualified topics to record")
         types = self._string_array("topic_types", [],
                                    "pkg/msg/Type per topic (same length as topics), or empty")
+        fed = self._string_array("fed_topics", [],
+                                 f"topics (of topics) that arrive in {FEED_TOPIC} instead of their own subscription")
         output_dir = self.declare_parameter(
             "output_dir", ".", ParameterDescriptor(description="Folder that receives the bag folder")
         ).value
@@ -131,6 +142,10 @@ class Recorder(Node):
             raise ValueError(
                 f"parameter topic_types: {len(types)} entries, but topics has {len(topics)}"
             )
+        unknown = sorted(set(fed) - set(topics))
+        if unknown:
+            raise ValueError(f"parameter fed_topics: {', '.join(unknown)} not in topics")
+        self._fed = {self.resolve_topic_name(t) for t in fed}
         self._types: dict[str, str | None] = {}
         for i, topic in enumerate(resolved):
             type_name = types[i] if types else DEFAULT_TOPICS.get(topic)
@@ -150,8 +165,17 @@ class Recorder(Node):
         self._closed = False
         self._deferred = {t for t, ty in self._types.items() if ty and t in ADAPTIVE_DURABILITY_TOPICS}
         for topic, type_name in self._types.items():
-            if type_name and topic not in self._deferred:
+            if type_name and topic not in self._deferred and topic not in self._fed:
                 self._subscribe(topic, type_name)
+        self.feed_subscription = None
+        self.newest_fed: dict[str, bytes] = {}
+        """Fed topic -> its newest message written (the driver's idle progress report)."""
+        self._feed_errors = 0
+        if self._fed:
+            from std_msgs.msg import UInt8MultiArray
+
+            self.feed_subscription = self.create_subscription(
+                UInt8MultiArray, FEED_TOPIC, self._on_feed, feed_qos(), raw=True)
         self._adapt_timer = None
         if self._deferred:
             self._adapt_timer = self.create_timer(ADAPT_PERIOD_S, self._adapt,
@@ -249,6 +273,26 @@ class Recorder(Node):
     # ------------------------------------------------------------- callback
     def _on_message(self, topic: str, data: bytes, info) -> None:
         self.record(topic, data, info, self.get_clock().now().nanoseconds)
+
+    def _on_feed(self, data: bytes) -> None:
+        self.record_feed(data, self.get_clock().now().nanoseconds)
+
+    def record_feed(self, data: bytes, log_ns: int) -> None:
+        """Write the entries of fed topics in one feed message (CDR ``data``), in order, each as a
+        message of its own topic at log time ``log_ns`` [ns]; a malformed message is logged
+        (the first few) and skipped."""
+        try:
+            entries = cdr.decode_feed(data)
+        except ValueError as exc:
+            self._feed_errors += 1
+            if self._feed_errors <= 3:
+                self.get_logger().error(f"{FEED_TOPIC}: {exc}; message skipped")
+            return
+        fed, newest = self._fed, self.newest_fed
+        for topic, payload in entries:
+            if topic in fed:
+                self.record(topic, payload, None, log_ns)
+                newest[topic] = payload
 
     def record(self, topic: str, data: bytes, info, log_ns: int) -> None:
         """Write one taken message of ``topic`` (CDR ``data``; rclpy's message ``info``, unused:

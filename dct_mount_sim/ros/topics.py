@@ -33,6 +33,9 @@ STATUS_TOPIC = "/sim/status"
 PROGRESS_TOPIC = "/sim/progress"
 COMFORT_TOPIC = "/vehicle/comfort"  # the optional comfort node's DiagnosticArray (launch --comfort)
 """Participants' heartbeat to sim_clock: JointState, name [participant], stamp = tick time."""
+FEED_TOPIC = "/sim/recorder_feed"
+"""The recorder's feed: each participant node publishes one message per burst carrying all its
+held human-facing messages (:mod:`dct_mount_sim.ros.cdr` ``encode_feed``); not recorded itself."""
 
 #: Type names (``pkg/msg/Type``) used in the tables below.
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -42,6 +45,7 @@ WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 ODOMETRY = "nav_msgs/msg/Odometry"
 CLOCK = "rosgraph_msgs/msg/Clock"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+UINT8_MULTI_ARRAY = "std_msgs/msg/UInt8MultiArray"
 
 VEHICLE_FRAME = "vehicle"
 """Body-fixed frame of the vehicle: X forward, Y left, Z up (metres)."""
@@ -200,6 +204,7 @@ HUMAN_TOPICS: tuple[HumanTopic, ...] = (
 )
 
 HUMAN_BY_KEY = {h.key: h for h in HUMAN_TOPICS}
+HUMAN_TOPIC_NAMES = frozenset(h.topic for h in HUMAN_TOPICS)
 
 
 def human_topics_of(unit: str) -> tuple[HumanTopic, ...]:
@@ -252,6 +257,18 @@ def human_qos():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HUMAN_QOS_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+FEED_QOS_DEPTH = 100
+"""History depth of the recorder feed (messages; each carries a whole burst)."""
+
+
+def feed_qos():
+    """QoS of the recorder feed: reliable, volatile, keep-last :data:`FEED_QOS_DEPTH`."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=FEED_QOS_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 

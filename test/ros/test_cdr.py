@@ -92,3 +92,26 @@ def test_port_codec_writes_the_vector_in_its_field():
         ns, got = codec.decode_vector(codec.encode_vector(11, v))
         assert ns == 11 and np.array_equal(got, v)
     assert eff.decode_vector(pos.encode_vector(11, v)) is None
+
+
+def test_recorder_feed_is_a_uint8_multi_array_of_its_entries():
+    """The feed message is the CDR rclpy writes for a std_msgs/UInt8MultiArray with those bytes;
+    decoding gives back every (topic, bytes) entry in order; malformed messages raise ValueError."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import UInt8MultiArray
+
+    from dct_mount_sim.ros import cdr
+
+    entries = [("/vehicle/jerk", bytes(range(40))), ("/mount/left/wrench", b"\x00\x01\x00\x00" * 3),
+               ("/vehicle/jerk", b""), ("/x" * 100, b"\xff" * 1000)]
+    data = cdr.encode_feed(cdr.feed_entry(cdr.feed_entry_prefix(t), d) for t, d in entries)
+    payload = b"".join(bytes([len(t)]) + t.encode() + len(d).to_bytes(4, "little") + d for t, d in entries)
+    assert data == serialize_message(UInt8MultiArray(data=payload))
+    assert cdr.decode_feed(data) == entries
+    assert cdr.decode_feed(data + b"\x00" * (-len(data) % 4)) == entries  # as taken: padded to 4 bytes
+    assert cdr.decode_feed(cdr.encode_feed([])) == []
+    for bad in (data[:-1], data[:10], data + b"\x00" * 4, serialize_message(UInt8MultiArray(data=b"\x05/abc"))):
+        with pytest.raises(ValueError, match="recorder feed"):
+            cdr.decode_feed(bad)
+    with pytest.raises(ValueError, match="topic name"):
+        cdr.feed_entry_prefix("/" + "a" * 300)

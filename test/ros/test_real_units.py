@@ -90,19 +90,69 @@ def test_human_bursts_record_the_same_messages(domain_id, tmp_path):
     from dct_mount_sim.ros import topics as T
 
     payloads = {}
-    for burst in (1, 7):
+    # (human_burst_ticks, recorder_feed): the feed (one message per burst and node) against the
+    # recorder subscribing to every human-facing topic itself
+    for burst, feed in ((1, False), (7, True), (7, False)):
         h = start("start", overrides=["scenario.duration_s=0.05"], record=True,
-                  record_dir=str(tmp_path / f"bag{burst}"), domain_id=domain_id, timeout_s=60.0,
-                  human_burst_ticks=burst)
+                  record_dir=str(tmp_path / f"bag{burst}{feed}"), domain_id=domain_id, timeout_s=60.0,
+                  human_burst_ticks=burst, recorder_feed=feed)
         assert wait_or_stop(h, 240) == 0, h.error
         assert h.result["recording_complete"] is True, h.result.get("recording_missing")
         with BagReader(h.recording_path) as bag:
+            assert T.FEED_TOPIC not in bag.topics
             human = [t.topic for t in T.HUMAN_TOPICS]
             got = {}
             for m in bag.messages(human, raw=True):
                 got.setdefault(m.topic, []).append(m.data)
-        payloads[burst] = got
-    assert set(payloads[1]) == {t.topic for t in T.HUMAN_TOPICS}
-    for topic, msgs in payloads[1].items():
+        payloads[burst, feed] = got
+    ref = payloads[1, False]
+    assert set(ref) == {t.topic for t in T.HUMAN_TOPICS}
+    for topic, msgs in ref.items():
         assert len(msgs) == 52, topic  # 51 ticks (duration/H + 1) plus the initial outputs
-        assert payloads[7][topic] == msgs, topic
+        assert payloads[7, True][topic] == msgs, topic
+        assert payloads[7, False][topic] == msgs, topic
+
+
+def test_viewer_gets_every_message_of_a_recorded_run(domain_id, tmp_path):
+    """A subscriber of /vehicle/jerk (``launch --wait-for /vehicle/jerk``, as a viewer's bridge)
+    gets every message of a recorded run while the recorder takes them from the feed: the same
+    payloads as the bag, in order."""
+    import threading
+
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from dct_mount_sim.recording.bag_reader import BagReader
+    from dct_mount_sim.ros import topics as T
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    got, done = [], threading.Event()
+    node = rclpy.create_node("test_viewer", context=ctx)
+    node.create_subscription(Vector3Stamped, "/vehicle/jerk", got.append, T.human_qos(), raw=True)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+
+    def spin():
+        while not done.is_set():
+            ex.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
+    try:
+        h = start("start", overrides=["scenario.duration_s=0.05"], record=True, record_dir=str(tmp_path / "bag"),
+                  domain_id=domain_id, timeout_s=60.0, wait_for=["/vehicle/jerk"])
+        assert wait_or_stop(h, 240) == 0, h.error
+        assert h.result["recording_complete"] is True, h.result.get("recording_missing")
+    finally:
+        done.set()
+        spinner.join(timeout=5)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    with BagReader(h.recording_path) as bag:
+        recorded = [m.data for m in bag.messages(["/vehicle/jerk"], raw=True)]
+    assert len(recorded) == 52
+    assert got == recorded

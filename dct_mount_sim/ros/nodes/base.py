@@ -16,6 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import backend as B
+from .. import cdr
 from .. import lockstep as L
 from .. import topics as T
 from ..param_rules import ParamError, check_common, check_participant
@@ -52,6 +53,9 @@ PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
     "human_topics": ("auto", "human-facing topics: auto (only while someone subscribes) | always | off"),
     "human_burst_ticks": (1, "hold the human-facing messages of this many ticks and publish them together "
                              "(same messages, same stamps; fewer wake-ups of the subscribers)"),
+    "recorder_feed": (True, f"while {T.FEED_TOPIC} has a subscriber (the recorder), send it the human-facing "
+                            "messages of each burst as one message, whether or not their own topics are "
+                            "published"),
     "command_status": (True, "publish 'commands/<unit>' on /sim/status: rejected inputs (unit count), stale "
                               "stamps, wrong frame ids (when a count changes, at most every 0.5 s, and at exit)"),
     "wait_for_recorder": (False, "before the initial outputs, wait (up to timeout_s) until every recorded "
@@ -160,24 +164,29 @@ class ParticipantNode(Node):
                 raise ParamError(f"{key}: must be a topic name, got '{topic}'")
         self.topic_names = {k.split(".", 1)[1]: t for k, t in names.items()}
         self._human_pubs = []
+        self._human = []  # the HumanPublisher of each human-facing topic
         self._human_pending = []  # (publisher, CDR bytes) held for the burst (human_burst_ticks)
+        self._feed_pending = []  # feed entries (cdr.feed_entry) held for the burst
+        self._feed_pub = None
         mode = self.params["human_topics"]
         if mode != "off":
             self.make_human()
+            if self._human and self.params["recorder_feed"]:
+                from std_msgs.msg import UInt8MultiArray
+
+                self._feed_pub = self.create_publisher(UInt8MultiArray, T.FEED_TOPIC, T.feed_qos())
         period = self.params["human_period_ticks"]
         n_last = self.n_ticks
-        active = [mode == "always"]
-        pubs = self._human_pubs
-
         burst = self.params["human_burst_ticks"]
-        pending = self._human_pending
+        active = [False]
+        check_subscribers = self._check_human_subscribers
 
         def on_outputs(k, out):
-            if mode == "auto" and k % 100 == 0:  # re-check for subscribers every 100 ticks
-                active[0] = any(p.get_subscription_count() > 0 for p in pubs)
+            if k % 100 == 0:  # re-check for subscribers (and the recorder's feed) every 100 ticks
+                active[0] = check_subscribers()
             if active[0] and (k % period == 0 or k == n_last):
                 self.publish_human(k, out)
-            if pending and (k % burst == burst - 1 or k == n_last):
+            if k % burst == burst - 1 or k == n_last:
                 self._publish_held()
 
         self.participant = L.Participant(
@@ -247,11 +256,29 @@ class ParticipantNode(Node):
 
             self._cmd_status.wait_for_all_acked(Duration(seconds=0.5))
 
+    def _check_human_subscribers(self) -> bool:
+        """Which human-facing messages to make: each topic is published itself when it has a
+        subscriber (``human_topics: auto``) or always (``always``), and goes into the feed when
+        the feed has a subscriber (the recorder). True when any of them is wanted."""
+        always = self.params["human_topics"] == "always"
+        feed = self._feed_pub is not None and self._feed_pub.get_subscription_count() > 0
+        wanted = False
+        for h in self._human:
+            h.direct = always or h.pub.get_subscription_count() > 0
+            h.feed = feed
+            wanted = wanted or h.direct or feed
+        return wanted
+
     def _publish_held(self) -> None:
-        """Publish the held human-facing messages of the burst, in order."""
-        for pub, data in self._human_pending:
-            pub.publish(data)
-        self._human_pending.clear()
+        """Publish the held human-facing messages of the burst, in order, and the burst's feed
+        message."""
+        if self._human_pending:
+            for pub, data in self._human_pending:
+                pub.publish(data)
+            self._human_pending.clear()
+        if self._feed_pending:
+            self._feed_pub.publish(cdr.encode_feed(self._feed_pending))
+            self._feed_pending.clear()
 
     def finish_human(self, timeout_s: float = 4.0) -> None:
         """At a clean end: publish any held burst, then wait (at most ``timeout_s`` in all) until
@@ -274,7 +301,8 @@ class ParticipantNode(Node):
         unacked = []
         # the lockstep outputs as well: the last stamp of a recorded command topic has no
         # consumer but the recorder, and the end of the run does not wait for it
-        for pub in self._human_pubs + [pb for _n, pb in self.participant.output_publishers()]:
+        feed = [self._feed_pub] if self._feed_pub is not None else []
+        for pub in self._human_pubs + feed + [pb for _n, pb in self.participant.output_publishers()]:
             left = deadline - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
                 unacked.append(pub.topic_name)
@@ -293,7 +321,8 @@ class ParticipantNode(Node):
         def ready() -> bool:
             nonlocal needs
             if needs is None:
-                needs = [(p, 1) for p in self._human_pubs]
+                # the recorder takes the human-facing messages from the feed when there is one
+                needs = [(p, 1) for p in ([self._feed_pub] if self._feed_pub is not None else self._human_pubs)]
                 ports = T.port_table(self.units)
                 for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
                     if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
@@ -311,15 +340,13 @@ class ParticipantNode(Node):
     def human_publisher(self, key: str):
         """Publisher of human-facing topic ``key`` (name from parameter ``topics.<key>``).
 
-        Returns an object whose ``publish(data)`` takes the CDR bytes of one message: published at
-        once with ``human_burst_ticks`` 1, else held and published in order with the rest of the
-        burst (at the burst's last tick and at the run's last tick)."""
+        Returns a :class:`HumanPublisher`: ``publish(data)`` takes the CDR bytes of one message."""
         h = T.HUMAN_BY_KEY[key]
         pub = self.create_publisher(T.message_class(h.type_name), self.topic_names[key], T.human_qos())
         self._human_pubs.append(pub)
-        if self.params["human_burst_ticks"] == 1:
-            return pub
-        return _HeldPublisher(pub, self._human_pending)
+        hp = HumanPublisher(pub, self.params["human_burst_ticks"] == 1, self._human_pending, self._feed_pending)
+        self._human.append(hp)
+        return hp
 
     def make_human(self) -> None:
         """Create the human-facing publishers (none by default)."""
@@ -328,16 +355,30 @@ class ParticipantNode(Node):
         """Publish the human-facing topics for stamp ``k * h`` (nothing by default)."""
 
 
-class _HeldPublisher:
-    """``publish(data)`` appends ``(publisher, data)`` to a shared list that the node flushes."""
+class HumanPublisher:
+    """One human-facing topic of a node: where ``publish(data)`` sends a message's CDR bytes.
 
-    __slots__ = ("_pub", "_pending")
+    With :attr:`direct` (someone subscribes to the topic, or ``human_topics: always``) it is
+    published on the topic: at once with ``human_burst_ticks`` 1, else held in the node's list and
+    published in order with the rest of the burst (at the burst's last tick and at the run's last
+    tick). With :attr:`feed` (the recorder subscribes to the feed) it becomes an entry of the
+    burst's one message on :data:`..topics.FEED_TOPIC`. The node sets both every 100 ticks."""
 
-    def __init__(self, pub, pending: list):
-        self._pub, self._pending = pub, pending
+    __slots__ = ("pub", "direct", "feed", "_now", "_held", "_feed", "_prefix")
+
+    def __init__(self, pub, now: bool, held: list, feed: list):
+        self.pub, self._now, self._held, self._feed = pub, now, held, feed
+        self.direct = self.feed = False
+        self._prefix = cdr.feed_entry_prefix(pub.topic_name)
 
     def publish(self, data: bytes) -> None:
-        self._pending.append((self._pub, data))
+        if self.direct:
+            if self._now:
+                self.pub.publish(data)
+            else:
+                self._held.append((self.pub, data))
+        if self.feed:
+            self._feed.append(cdr.feed_entry(self._prefix, data))
 
 
 def run_main(factories, args=None, what: str = "") -> int:
