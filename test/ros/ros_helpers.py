@@ -103,6 +103,9 @@ class StandInNode:
         self.pubs.append(StandInPub(topic))
         return self.pubs[-1]
 
+    def count_publishers(self, topic) -> int:
+        return len(self.others.get(topic, []))
+
     def get_publishers_info_by_topic(self, topic):
         from types import SimpleNamespace
 

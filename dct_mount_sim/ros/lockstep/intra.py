@@ -5,9 +5,11 @@ DDS write, a wake-up and a take per message, as if they were in two processes. A
 :class:`LocalBus` is shared by the participants of one process (a ``launch --layout`` group,
 driven by one :class:`~.waitloop.LockstepLoop`). A participant whose input topic is produced by
 a unit of the same process registers its handler here instead of creating a DDS subscription;
-the producer, after its DDS publication, calls the registered handlers with the same CDR
-bytes. The handlers are the ones the wait set would call, so the consumer sees the same
-messages in the same order (per topic), and the results are bit-identical.
+the producer, after its DDS publication, calls the registered handlers with the stamp and the
+float64 vector it has just encoded (a copy of its own, shared by the local consumers, which only
+read it). A handler does what the consumer's DDS handler does after decoding those CDR bytes
+(the decoded vector is the same bits), so the consumer sees the same messages in the same order
+(per topic) without an encode-decode round trip, and the results are bit-identical.
 
 The DDS publication stays: subscribers outside the process (the recorder, an outside node, a
 viewer) get every message as before, and the graph still shows one publisher per topic, so the
@@ -47,7 +49,7 @@ class LocalBus:
         return producer_unit in self.units
 
     def subscribe(self, topic: str, handler, fallback) -> None:
-        """Deliver ``topic`` to ``handler(data: bytes)``; ``fallback()`` creates the DDS
+        """Deliver ``topic`` to ``handler(stamp_ns: int, vector)``; ``fallback()`` creates the DDS
         subscription instead if no local participant publishes ``topic`` (called by :meth:`close`)."""
         if self.closed:
             raise RuntimeError("LocalBus: subscribe after the loop started")
@@ -59,11 +61,12 @@ class LocalBus:
         self._published.add(topic)
         return self._handlers.setdefault(topic, [])
 
-    def deliver(self, handlers: list, data: bytes) -> None:
-        """Hand ``data`` to ``handlers`` (from :meth:`handlers`) and mark the loop to poll again."""
+    def deliver(self, handlers: list, stamp_ns: int, vector) -> None:
+        """Hand one message (stamp, float64 vector) to ``handlers`` (from :meth:`handlers`) and
+        mark the loop to poll again."""
         if handlers:
             for h in handlers:
-                h(data)
+                h(stamp_ns, vector)
             self.pending = True
 
     def local_topics(self) -> list[str]:

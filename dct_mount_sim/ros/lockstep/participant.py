@@ -111,10 +111,10 @@ class Participant(Agent):
         for i, ot in enumerate(in_topics):
             topic = topic_names.get(ot.key, ot.topic)
             self._in_info.append((topic, ot))
-            handler = self._make_topic_handler(i)
+            handler, accept = self._make_topic_handler(i)
             if bus is not None and bus.is_local(ot.unit):
                 self.local_inputs.append(topic)
-                bus.subscribe(_resolved(node, topic), handler,
+                bus.subscribe(_resolved(node, topic), accept,
                               lambda topic=topic, handler=handler: subscribe(topic, handler))
             else:
                 subscribe(topic, handler)
@@ -198,6 +198,9 @@ class Participant(Agent):
                 return
             if wrong_frame:
                 self.wrong_frame += 1  # values used all the same
+            accept(ns, v)
+
+        def accept(ns: int, v: np.ndarray):
             k, rem = divmod(ns, h)
             if rem:
                 self._fail(f"{self.name}: message on {topic} (from {producer}) has stamp "
@@ -221,7 +224,7 @@ class Participant(Agent):
             self._in_next[i] = k
             self._gap_since[i] = None if not any(j > k for j in buf) else self._gap_since[i]
 
-        return handler
+        return handler, accept
 
     def _on_clock(self, data: bytes):
         self._last_clock_wall = time.monotonic()
@@ -280,11 +283,15 @@ class Participant(Agent):
     def _publish(self, k: int, out: dict) -> None:
         ns = k * self.h_ns
         for ports, pub, codec, local in self._pubs:
-            vec = out[ports[0]] if len(ports) == 1 else np.concatenate([out[p] for p in ports])
-            data = codec.encode_vector(ns, vec)
-            pub.publish(data)
-            if local:  # consumers in this process: the same bytes, without the middleware
-                self.bus.deliver(local, data)
+            if len(ports) == 1:
+                vec = out[ports[0]]
+                if local:  # the consumers keep it: a copy, in the bits the message carries
+                    vec = np.array(vec, dtype=np.float64)
+            else:
+                vec = np.concatenate([out[p] for p in ports], dtype=np.float64)
+            pub.publish(codec.encode_vector(ns, vec))
+            if local:  # consumers in this process: the same values, without the middleware
+                self.bus.deliver(local, ns, vec)
         if self._results is not None:
             self._results.add(k, out)
         if k % self.progress_period == 0 or k == self.n_ticks:
@@ -447,6 +454,10 @@ class Participant(Agent):
         """Fail (and return True) when an input topic has more than one publisher: each command and
         port topic belongs to exactly one node (the built-in one, or one outside node)."""
         for topic, ot in self._in_info:
+            # the count first: one call into rcl, where the endpoint infos build Python objects
+            # for every publisher and its QoS (most of this check's cost, every 0.5 s per input)
+            if self.node.count_publishers(topic) <= 1:
+                continue
             pubs = publisher_nodes(self.node, topic)
             if len(pubs) > 1:
                 if any(UNKNOWN_NODE in p for p in pubs):
