@@ -76,6 +76,7 @@ class Participant(Agent):
         super().__init__(node, config, units, n_ticks, timeout_s, startup_timeout_s, lead_ticks)
         self.name = unit_name
         self.unit = units[unit_name]
+        self._units = units
         self.results_dir = results_dir
         self.on_outputs = on_outputs
         topic_names = dict(topic_names or {})
@@ -132,6 +133,9 @@ class Participant(Agent):
         self._next_exclusive_check = 0.0
         self._unknown_since: float | None = None
         self._pubs = []
+        self._dds_gated: list[bool] = []
+        """Per output topic: consumed in this process only, published on DDS while subscribed."""
+        self._dds_on: list[bool] = []
         # the consumers of each output in this process (registered now: the loop closes the bus
         # before the publishers exist)
         self._out_local = [bus.handlers(_resolved(node, topic)) if bus is not None else []
@@ -173,9 +177,16 @@ class Participant(Agent):
 
         check_unowned(self.node, self.name, [topic for _ot, topic in self._out_topics])
         for (ot, topic), local in zip(self._out_topics, self._out_local, strict=True):
-            self._pubs.append((tuple(p for p, _o, _s in ot.ports),
-                               self.node.create_publisher(JointState, topic, self._qos),
-                               cdr.PortCodec(ot.names, ot.field, ot.size), local))
+            ports = tuple(p for p, _o, _s in ot.ports)
+            pub = self.node.create_publisher(JointState, topic, self._qos)
+            self._pubs.append((ports, pub, cdr.PortCodec(ot.names, ot.field, ot.size), local))
+            # a bundle that only units of this process consume goes to DDS only while someone
+            # else subscribes to it (a viewer): the lockstep takes it from the bus
+            consumers = {u for u, un in self._units.items() for s in un.inputs if s.name in ports}
+            only_local = (self.bus is not None and not ot.names and bool(consumers)
+                          and all(self.bus.is_local(u) for u in consumers))
+            self._dds_gated.append(only_local)
+            self._dds_on.append(not only_local)
         self._progress_pub = self.node.create_publisher(JointState, T.PROGRESS_TOPIC, T.progress_qos())
 
     def output_publishers(self) -> list:
@@ -282,14 +293,17 @@ class Participant(Agent):
 
     def _publish(self, k: int, out: dict) -> None:
         ns = k * self.h_ns
-        for ports, pub, codec, local in self._pubs:
+        for i, (ports, pub, codec, local) in enumerate(self._pubs):
+            if self._dds_gated[i] and k % self.SUBSCRIBER_CHECK_TICKS == 0:
+                self._dds_on[i] = pub.get_subscription_count() > 0
             if len(ports) == 1:
                 vec = out[ports[0]]
                 if local:  # the consumers keep it: a copy, in the bits the message carries
                     vec = np.array(vec, dtype=np.float64)
             else:
                 vec = np.concatenate([out[p] for p in ports], dtype=np.float64)
-            pub.publish(codec.encode_vector(ns, vec))
+            if self._dds_on[i]:
+                pub.publish(codec.encode_vector(ns, vec))
             if local:  # consumers in this process: the same values, without the middleware
                 self.bus.deliver(local, ns, vec)
         if self._results is not None:
@@ -299,6 +313,9 @@ class Participant(Agent):
         if self.on_outputs is not None:
             self.on_outputs(k, out)
 
+    SUBSCRIBER_CHECK_TICKS = 100
+    """A bundle consumed in this process only is published on DDS from the first multiple of this
+    many ticks at which it has a subscriber (a viewer) on, until one at which it has none."""
     STALL_REPORT_S = 0.3
     """Wall seconds without a step after which the exact tick is sent on /sim/progress."""
     BACKSTOP_FACTOR = 2.0
