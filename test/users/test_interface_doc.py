@@ -94,7 +94,8 @@ def test_qos_text_agrees_with_the_profiles():
         return f"{rel}, {dur}, keep last {q.depth}"
 
     assert I.QOS_TEXT == {"port": text(T.port_qos()), "human": text(T.human_qos()), "clock": text(T.clock_pub_qos()),
-                          "status": text(T.status_qos()), "progress": text(T.progress_qos())}
+                          "status": text(T.status_qos()), "progress": text(T.progress_qos()),
+                          "feed": text(T.feed_qos())}
 
 
 def test_interface_cli_json_and_bad_scenario():
