@@ -229,9 +229,11 @@ class ParticipantNode(Node):
 
         if self._cmd_status is None:
             return
-        counts = self.command_counts()
         now = time.monotonic()
-        if not final and (counts == self._cmd_counts or now - self._cmd_last < 0.5):
+        if not final and now - self._cmd_last < 0.5:  # the cheap test first: this runs every tick
+            return
+        counts = self.command_counts()
+        if not final and counts == self._cmd_counts:
             return
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
