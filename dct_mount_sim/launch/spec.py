@@ -506,10 +506,12 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
         clock["followers"] = [COMFORT_NODE]
         clock["start_delay_s"] = 0.2
     # tick 0 waits for the asked-for listeners (a viewer) and for the recorder's subscriptions
-    fed_topics = [t for t in recorded_topics if t in T.HUMAN_TOPIC_NAMES] if fed else []
+    # the human-facing topics of the nodes the launcher starts (an outside node's own are subscribed)
+    ours = {h.topic for h in T.HUMAN_TOPICS if h.unit in participants}
+    fed_topics = [t for t in recorded_topics if t in ours] if fed else []
     waits = set(spec.wait_for) | ({t for t in recorded_topics if t != T.STATUS_TOPIC and t not in fed_topics}
                                   if spec.record else set())
-    if any(h.unit in participants for h in T.HUMAN_TOPICS if h.topic in fed_topics):
+    if fed_topics:
         waits.add(T.FEED_TOPIC)
     if waits:
         clock["wait_for_subscribers"] = sorted(waits)

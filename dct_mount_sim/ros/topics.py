@@ -204,7 +204,6 @@ HUMAN_TOPICS: tuple[HumanTopic, ...] = (
 )
 
 HUMAN_BY_KEY = {h.key: h for h in HUMAN_TOPICS}
-HUMAN_TOPIC_NAMES = frozenset(h.topic for h in HUMAN_TOPICS)
 
 
 def human_topics_of(unit: str) -> tuple[HumanTopic, ...]:

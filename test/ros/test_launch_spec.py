@@ -154,3 +154,34 @@ def test_the_launcher_rejects_a_node_value_with_the_nodes_own_message(name, bad)
     with pytest.raises(S.LaunchError) as launch_error:
         S.LaunchSpec("dummy", backend=TESTING, **{name: bad}).validate()
     assert str(launch_error.value) == str(node_error.value)
+
+
+def test_a_recorded_launch_feeds_the_recorder_its_nodes_human_topics(tmp_path):
+    """Recording: the recorder takes the human-facing topics of the nodes the launcher starts from
+    the feed (tick 0 waits for the feed's subscriber, not theirs), the nodes publish them only
+    while someone else subscribes, the node of a --wait-for topic from tick 0; an outside node's
+    topics are subscribed as before. ``recorder_feed=False``: every topic subscribed, always on."""
+    from dct_mount_sim.ros import topics as T
+
+    def params(**kw):
+        spec = S.LaunchSpec(**{**{p.name: p.default for p in S.PARAMS}, "scenario": "start", **kw})
+        spec.validate()
+        recorded = S.recorded_topics(spec)
+        return S.node_parameters(spec, tmp_path, str(tmp_path / "bag"), recorded)[1]
+
+    human = {h.topic for h in T.HUMAN_TOPICS}
+    per_node = params(wait_for=["/vehicle/jerk"])
+    assert set(per_node["recorder"]["fed_topics"]) == human
+    waits = set(per_node["sim_clock"]["wait_for_subscribers"])
+    assert T.FEED_TOPIC in waits and "/vehicle/jerk" in waits and not (human - {"/vehicle/jerk"}) & waits
+    assert per_node["mount_vehicle"]["human_topics"] == "always"  # the --wait-for topic's node
+    assert per_node["engine"]["human_topics"] == per_node["driveline"]["human_topics"] == "auto"
+    outside = params(without=["mount_vehicle"])
+    mv = {h.topic for h in T.HUMAN_TOPICS if h.unit == "mount_vehicle"}
+    assert set(outside["recorder"]["fed_topics"]) == human - mv
+    assert mv <= set(outside["sim_clock"]["wait_for_subscribers"])
+    off = params(recorder_feed=False)
+    assert "fed_topics" not in off["recorder"] and T.FEED_TOPIC not in off["sim_clock"]["wait_for_subscribers"]
+    assert human <= set(off["sim_clock"]["wait_for_subscribers"])
+    assert all(off[u]["human_topics"] == "always" and off[u]["recorder_feed"] is False
+               for u in ("engine", "driveline", "mount_vehicle"))
