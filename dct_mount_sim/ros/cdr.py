@@ -264,3 +264,51 @@ def decode_feed(data: bytes) -> list[tuple[str, bytes]]:
         out.append((topic, bytes(mv[pos:pos + size])))
         pos += size
     return out
+
+
+class FeedBlock:
+    """The feed entries of one human-facing topic for a whole burst, built at once: ``m`` rows of
+    ``prefix`` (:func:`feed_entry_prefix`), ``uint32`` length and the codec's message template,
+    the stamps and float64 values written column-wise (the same bytes as ``m`` calls of the
+    codec's ``encode`` wrapped in :func:`feed_entry`).
+
+    Parameters
+    ----------
+    prefix : bytes
+        The topic's entry prefix.
+    codec : JointStateCodec or StampedCodec
+        The topic's message layout.
+    """
+
+    def __init__(self, prefix: bytes, codec):
+        template = codec._template
+        head = prefix + _U32.pack(len(template))
+        self.row = np.frombuffer(head + template, dtype=np.uint8)
+        self.base = len(head)
+        if isinstance(codec, StampedCodec):
+            self.blocks = [(codec.offset, codec.n)]
+        else:
+            self.blocks = [(off, size) for off, size in codec.offsets]
+
+    def encode(self, ns, *values) -> bytes:
+        """Entries of the messages stamped ``ns`` (int64 ns, shape (m,)) with, per float64 block
+        of the layout (JointState: position, velocity, effort with a nonzero length; Stamped:
+        its one block), an array of shape (m, block size)."""
+        ns = np.asarray(ns, dtype=np.int64)
+        m, b = len(ns), self.base
+        rows = np.tile(self.row, (m, 1))
+        sec, nsec = np.divmod(ns, NS)
+        rows[:, b + 4:b + 8] = sec.astype("<i4").view(np.uint8).reshape(m, 4)
+        rows[:, b + 8:b + 12] = nsec.astype("<u4").view(np.uint8).reshape(m, 4)
+        blocks = [(off, size) for off, size in self.blocks if size]
+        if len(values) != len(blocks):
+            raise ValueError(f"FeedBlock: {len(blocks)} value blocks expected, got {len(values)}")
+        for (off, size), v in zip(blocks, values, strict=True):
+            v = np.ascontiguousarray(v, dtype="<f8").reshape(m, size)
+            rows[:, b + off:b + off + 8 * size] = v.view(np.uint8).reshape(m, 8 * size)
+        return rows.tobytes()
+
+
+def physical_ns_array(t_s) -> np.ndarray:
+    """:func:`..nodes.base.physical_ns` of each time in ``t_s`` (s): int64 ns, rounded half to even."""
+    return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)

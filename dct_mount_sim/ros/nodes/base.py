@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -168,6 +169,9 @@ class ParticipantNode(Node):
         self._human_pending = []  # (publisher, CDR bytes) held for the burst (human_burst_ticks)
         self._feed_pending = []  # feed entries (cdr.feed_entry) held for the burst
         self._feed_pub = None
+        self._burst_rows = []  # per tick of the burst: copies of the HUMAN_PORTS outputs (feed_burst)
+        self._make_any = False  # publish_human has a destination (a topic published, a per-message feed)
+        self._feed_burst = False  # the feed is on and this node builds it per burst (feed_burst)
         mode = self.params["human_topics"]
         if mode != "off":
             self.make_human()
@@ -181,11 +185,17 @@ class ParticipantNode(Node):
         active = [False]
         check_subscribers = self._check_human_subscribers
 
+        rows = self._burst_rows
+        ports = self.HUMAN_PORTS
+
         def on_outputs(k, out):
             if k % 100 == 0:  # re-check for subscribers (and the recorder's feed) every 100 ticks
                 active[0] = check_subscribers()
             if active[0] and (k % period == 0 or k == n_last):
-                self.publish_human(k, out)
+                if self._make_any:
+                    self.publish_human(k, out)
+                if self._feed_burst:  # the feed's messages are built at the end of the burst
+                    rows.append([np.array(out[p], dtype=np.float64) for p in ports])
             if k % burst == burst - 1 or k == n_last:
                 self._publish_held()
 
@@ -264,12 +274,12 @@ class ParticipantNode(Node):
         the feed has a subscriber (the recorder). True when any of them is wanted."""
         always = self.params["human_topics"] == "always"
         feed = self._feed_pub is not None and self._feed_pub.get_subscription_count() > 0
-        wanted = False
+        self._feed_burst = feed and bool(self.HUMAN_PORTS)
         for h in self._human:
             h.direct = always or h.pub.get_subscription_count() > 0
-            h.feed = feed
-            wanted = wanted or h.direct or feed
-        return wanted
+            h.feed = feed and not self._feed_burst
+        self._make_any = any(h.direct or h.feed for h in self._human)
+        return self._make_any or self._feed_burst
 
     def _publish_held(self) -> None:
         """Publish the held human-facing messages of the burst, in order, and the burst's feed
@@ -278,6 +288,10 @@ class ParticipantNode(Node):
             for pub, data in self._human_pending:
                 pub.publish(data)
             self._human_pending.clear()
+        if self._burst_rows:
+            outs = {p: np.stack([r[i] for r in self._burst_rows]) for i, p in enumerate(self.HUMAN_PORTS)}
+            self._feed_pending.extend(self.feed_burst(outs))
+            self._burst_rows.clear()
         if self._feed_pending:
             self._feed_pub.publish(cdr.encode_feed(self._feed_pending))
             self._feed_pending.clear()
@@ -356,6 +370,17 @@ class ParticipantNode(Node):
     def publish_human(self, k: int, outputs: dict) -> None:
         """Publish the human-facing topics for stamp ``k * h`` (nothing by default)."""
 
+    HUMAN_PORTS: tuple[str, ...] = ()
+    """Output ports :meth:`feed_burst` needs; empty: the feed gets :meth:`publish_human`'s
+    messages one by one."""
+
+    def feed_burst(self, outputs: dict) -> list[bytes]:
+        """The feed entries of a whole burst: ``outputs`` maps each of :attr:`HUMAN_PORTS` to
+        the (m, size) rows of the burst's published ticks; returns, per human-facing topic, the
+        bytes of its m entries (:class:`..cdr.FeedBlock`): the messages :meth:`publish_human`
+        makes, built for all ticks at once."""
+        raise NotImplementedError
+
 
 class HumanPublisher:
     """One human-facing topic of a node: where ``publish(data)`` sends a message's CDR bytes.
@@ -366,12 +391,12 @@ class HumanPublisher:
     tick). With :attr:`feed` (the recorder subscribes to the feed) it becomes an entry of the
     burst's one message on :data:`..topics.FEED_TOPIC`. The node sets both every 100 ticks."""
 
-    __slots__ = ("pub", "direct", "feed", "_now", "_held", "_feed", "_prefix")
+    __slots__ = ("pub", "direct", "feed", "_now", "_held", "_feed", "prefix")
 
     def __init__(self, pub, now: bool, held: list, feed: list):
         self.pub, self._now, self._held, self._feed = pub, now, held, feed
         self.direct = self.feed = False
-        self._prefix = cdr.feed_entry_prefix(pub.topic_name)
+        self.prefix = cdr.feed_entry_prefix(pub.topic_name)
 
     def publish(self, data: bytes) -> None:
         if self.direct:
@@ -380,7 +405,7 @@ class HumanPublisher:
             else:
                 self._held.append((self.pub, data))
         if self.feed:
-            self._feed.append(cdr.feed_entry(self._prefix, data))
+            self._feed.append(cdr.feed_entry(self.prefix, data))
 
 
 def run_main(factories, args=None, what: str = "") -> int:

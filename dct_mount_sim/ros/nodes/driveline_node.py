@@ -9,7 +9,7 @@ Inputs ``torque_waveform`` (engine), ``clutch_command`` (``/dct/clutch_command``
 from __future__ import annotations
 
 from ...cosim import ports
-from ..cdr import JointStateCodec
+from ..cdr import FeedBlock, JointStateCodec, physical_ns_array
 from .base import ParticipantNode, exit_main, physical_ns
 
 JOINT_NAMES = ports.JOINT_NAMES
@@ -20,6 +20,7 @@ class DrivelineNode(ParticipantNode):
     """Participant node of the ``driveline`` unit."""
 
     UNIT = "driveline"
+    HUMAN_PORTS = ("joint_states", "clutch_states")
 
     def make_human(self) -> None:
         n = len(JOINT_NAMES)
@@ -32,6 +33,8 @@ class DrivelineNode(ParticipantNode):
         self._js_t, self._js_blocks = js.index("t"), [js.slice(f) for f in ("angle", "speed", "accel")]
         self._cs_t = cs.index("t")
         self._cs_idx = [[cs.index(f"clutch{i}_{f}") for i in (1, 2)] for f in ("locked", "slip", "torque")]
+        self._js_block = FeedBlock(self._js_pub.prefix, self._js)
+        self._cs_block = FeedBlock(self._cs_pub.prefix, self._cs)
 
     def publish_human(self, k: int, outputs: dict) -> None:
         j = outputs["joint_states"]
@@ -40,6 +43,11 @@ class DrivelineNode(ParticipantNode):
         c = outputs["clutch_states"]
         locked, slip, torque = (c[i] for i in self._cs_idx)  # position, velocity, effort
         self._cs_pub.publish(self._cs.encode(physical_ns(c[self._cs_t]), locked, slip, torque))
+
+    def feed_burst(self, outputs: dict) -> list[bytes]:
+        j, c = outputs["joint_states"], outputs["clutch_states"]
+        return [self._js_block.encode(physical_ns_array(j[:, self._js_t]), *(j[:, s] for s in self._js_blocks)),
+                self._cs_block.encode(physical_ns_array(c[:, self._cs_t]), *(c[:, i] for i in self._cs_idx))]
 
 
 def main(args=None) -> int:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ...cosim import ports
 from .. import topics as T
-from ..cdr import ODOM_DOUBLES, StampedCodec
+from ..cdr import ODOM_DOUBLES, FeedBlock, StampedCodec, physical_ns_array
 from .base import ParticipantNode, exit_main, physical_ns
 
 MOUNTS = ports.MOUNT_NAMES
@@ -37,6 +37,7 @@ class MountVehicleNode(ParticipantNode):
     """Participant node of the ``mount_vehicle`` unit."""
 
     UNIT = "mount_vehicle"
+    HUMAN_PORTS = ("vehicle_state", "powertrain_state", "mount_forces", "mount_total")
 
     def make_human(self) -> None:
         v = T.VEHICLE_FRAME
@@ -61,6 +62,9 @@ class MountVehicleNode(ParticipantNode):
         mf, mt = spec["mount_forces"], spec["mount_total"]
         self._mount_idx = [[mf.index(f"{m}_{ax}") for ax in "xyz"] for m in MOUNTS]
         self._total_idx = [mt.index(f"{w}_{ax}") for w in ("force", "moment") for ax in "xyz"]
+        self._vs_idx = {f: self._vs.index(f) for f in ("t", "jerk", "accel", "position", "speed")}
+        self._blocks = [FeedBlock(pub.prefix, codec) for pub, codec in
+                        [self._jerk, self._accel, self._odom, self._pt, *self._wrench, self._total]]
 
     def publish_human(self, k: int, outputs: dict) -> None:
         vs, get = outputs["vehicle_state"], self._vs.get
@@ -88,6 +92,31 @@ class MountVehicleNode(ParticipantNode):
             six[3:6] = 0.0
             pub.publish(codec.encode(ns, six))
         self._total[0].publish(self._total[1].encode(ns, outputs["mount_total"][self._total_idx]))
+
+    def feed_burst(self, outputs: dict) -> list[bytes]:
+        vs, i = outputs["vehicle_state"], self._vs_idx
+        m = len(vs)
+        ns = physical_ns_array(vs[:, i["t"]])
+        jerk = np.zeros((m, 3))
+        jerk[:, 0] = vs[:, i["jerk"]]
+        accel = np.zeros((m, 6))
+        accel[:, 0] = vs[:, i["accel"]]
+        odom = np.tile(self._odom_vals, (m, 1))
+        odom[:, 0] = vs[:, i["position"]]
+        odom[:, 43] = vs[:, i["speed"]]
+        p, pt = outputs["powertrain_state"], self._pt_idx
+        q = np.tile(self._pt_vals, (m, 1))
+        q[:, 0:3] = p[:, pt["position"]]
+        q[:, 3:7] = [rpy_to_quaternion(*(float(v) for v in row)) for row in p[:, pt["angles"]]]
+        q[:, 43:49] = p[:, pt["rates"]]
+        f = outputs["mount_forces"]
+        wrenches = []
+        for idx in self._mount_idx:
+            w = np.zeros((m, 6))
+            w[:, 0:3] = f[:, idx]
+            wrenches.append(w)
+        values = [jerk, accel, odom, q, *wrenches, outputs["mount_total"][:, self._total_idx]]
+        return [block.encode(ns, v) for block, v in zip(self._blocks, values, strict=True)]
 
 
 def main(args=None) -> int:
