@@ -115,3 +115,28 @@ def test_recorder_feed_is_a_uint8_multi_array_of_its_entries():
             cdr.decode_feed(bad)
     with pytest.raises(ValueError, match="topic name"):
         cdr.feed_entry_prefix("/" + "a" * 300)
+
+
+def test_feed_block_builds_the_entries_of_a_burst_at_once():
+    """FeedBlock.encode of m messages = m feed entries of the codec's own encode, byte for byte
+    (JointState with empty and non-empty arrays, Stamped types, NaN and signed zeros kept)."""
+    from dct_mount_sim.ros import cdr
+
+    rng = np.random.default_rng(3)
+    m = 7
+    ns = np.array([0, 1, 999_999_999, 1_000_000_000, 2_000_000_001, 17 * 10**9 + 5, 10**12])
+    prefix = cdr.feed_entry_prefix("/some/topic")
+    js = cdr.JointStateCodec(("engine", "engine_mean"), (0, 2, 2), "f")
+    vel, eff = rng.standard_normal((m, 2)), rng.standard_normal((m, 2))
+    eff[2, 1], vel[3, 0] = np.nan, -0.0
+    want = b"".join(cdr.feed_entry(prefix, js.encode(int(t), (), v, e)) for t, v, e in zip(ns, vel, eff, strict=True))
+    assert cdr.FeedBlock(prefix, js).encode(ns, vel, eff) == want
+    st = cdr.StampedCodec("vehicle", cdr.ODOM_DOUBLES, ("odom",))
+    vals = rng.standard_normal((m, cdr.ODOM_DOUBLES))
+    want = b"".join(cdr.feed_entry(prefix, st.encode(int(t), v)) for t, v in zip(ns, vals, strict=True))
+    assert cdr.FeedBlock(prefix, st).encode(ns, vals) == want
+    assert [t for t, _d in cdr.decode_feed(cdr.encode_feed([want]))] == ["/some/topic"] * m
+    with pytest.raises(ValueError, match="2 value blocks expected"):
+        cdr.FeedBlock(prefix, js).encode(ns, vel)
+    t = np.array([0.0, 0.0015, 1.0000000005, 2.5e-10, 3.141592653589793])
+    assert list(cdr.physical_ns_array(t)) == [int(round(float(x) * 1e9)) for x in t]
