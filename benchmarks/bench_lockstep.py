@@ -137,7 +137,9 @@ def layout_table(args) -> int:
     cases = [(lay, rec, be) for rec in records for lay in layouts for be in kinds]
     rates: dict = {c: [] for c in cases}
     cpus: dict = {c: [] for c in cases}
+    per_process: dict = {c: {} for c in cases}  # case -> process name -> [CPU ms/tick]
     base: dict = {}
+    base_process: dict = {}
     print(f"layout benchmark: {args.duration} s sim per run, 1 ms exchange, free-running, best/median of "
           f"{args.repeat} (interleaved); {os.cpu_count()} CPUs; load {os.getloadavg()[0]:.2f}", flush=True)
     t0 = time.monotonic()
@@ -158,6 +160,7 @@ def layout_table(args) -> int:
                 if c not in base:  # CPU of a 1-tick run: start-up and shutdown, taken off below
                     rc, h, cpu = one(lay, rec, be, 0.001)
                     base[c] = (cpu, h.n_ticks) if rc == 0 else None
+                    base_process[c] = dict(h.result.get("cpu_s", {})) if rc == 0 else {}
                 rc, h, cpu = one(lay, rec, be, args.duration)
             except LaunchError as exc:
                 print(f"{lay}: {exc}")
@@ -170,7 +173,11 @@ def layout_table(args) -> int:
                 print(f"{lay} recording {be}: bag incomplete: {h.result.get('recording_missing')}", flush=True)
             rates[c].append(float(h.result.get("ticks_per_s") or 0.0))
             if base.get(c):
-                cpus[c].append((cpu - base[c][0]) / max(h.n_ticks - base[c][1], 1) * 1e3)
+                ticks = max(h.n_ticks - base[c][1], 1)
+                cpus[c].append((cpu - base[c][0]) / ticks * 1e3)
+                for name, v in h.result.get("cpu_s", {}).items():
+                    if name in base_process[c]:
+                        per_process[c].setdefault(name, []).append((v - base_process[c][name]) / ticks * 1e3)
 
     def med(c, what):
         v = what[c]
@@ -194,6 +201,12 @@ def layout_table(args) -> int:
     if args.controller:
         print("+controller: the real units without shift_controller, examples/minimal_controller.py "
               "(dct_mount_sim.client) as an outside process; its CPU is included")
+    print("CPU per launched process, ms/tick (median):")
+    for c in cases:
+        if per_process[c]:
+            lay, rec, be = c
+            print(f"  {lay} {'recording' if rec else 'no recording'} {'floor' if be == TESTING else be}: "
+                  + ", ".join(f"{n} {statistics.median(v):.3f}" for n, v in per_process[c].items()))
     print(f"load average after: {os.getloadavg()[0]:.2f}; total wall time {time.monotonic() - t0:.0f} s")
     return 0
 

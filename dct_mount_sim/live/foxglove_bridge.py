@@ -21,9 +21,11 @@ messages per *simulated* second (default 100; 0 = forward all: 1 kHz per topic b
 The server speaks the SDK's WebSocket subprotocol ``foxglove.sdk.v1`` (the Foxglove app and
 ``@foxglove/ws-protocol`` clients offer it); it listens on loopback unless ``--host`` says otherwise.
 
-The node set publishes its human-facing topics only while someone subscribes (``human_topics:
-auto``, re-checked every 100 ticks) or always when recording; the bridge is a subscriber, so
-start it first or expect the first 0.1 s of sim time to be missing. To keep the load low while
+The node set publishes each human-facing topic only while someone subscribes to it
+(``human_topics: auto``, re-checked every 100 ticks; a launch's recorder takes them from its own
+feed and does not count); the bridge is a subscriber, so start it first and launch with
+``--wait-for /vehicle/jerk`` (that node's topics then go out from tick 0), or expect up to the
+first 0.1 s of sim time to be missing. To keep the load low while
 watching, launch with ``--human-period-ticks 10`` (100 Hz topics).
 
 Exit codes: 0 stopped by SIGINT/SIGTERM (or ``--duration`` elapsed), 1 the server could not
