@@ -379,7 +379,7 @@ class ParticipantNode(Node):
         the (m, size) rows of the burst's published ticks; returns, per human-facing topic, the
         bytes of its m entries (:class:`..cdr.FeedBlock`): the messages :meth:`publish_human`
         makes, built for all ticks at once."""
-        raise NotImplementedError
+        raise TypeError(f"{type(self).__name__} lists HUMAN_PORTS but does not define feed_burst")
 
 
 class HumanPublisher:
