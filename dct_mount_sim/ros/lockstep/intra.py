@@ -11,10 +11,12 @@ read it). A handler does what the consumer's DDS handler does after decoding tho
 (the decoded vector is the same bits), so the consumer sees the same messages in the same order
 (per topic) without an encode-decode round trip, and the results are bit-identical.
 
-The DDS publication stays: subscribers outside the process (the recorder, an outside node, a
-viewer) get every message as before, and the graph still shows one publisher per topic, so the
-check for a second publisher (exclusive commands) sees an outside publisher of the topic
-exactly as with a DDS subscription.
+The DDS publication stays for every command topic and every bundle with a consumer in another
+process, so subscribers outside the process (the recorder, an outside node, a viewer) get every
+message of those, and the graph still shows one publisher per topic: the check for a second
+publisher (exclusive commands) sees an outside publisher of the topic exactly as with a DDS
+subscription. A bundle whose consumers all run in the process goes to DDS only while it has a
+subscriber (:attr:`.participant.Participant.SUBSCRIBER_CHECK_TICKS`).
 
 A registration whose topic no local participant publishes (a topic remapped on one side only)
 gets its DDS subscription when the loop starts (:meth:`LocalBus.close`).
