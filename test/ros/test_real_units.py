@@ -90,12 +90,13 @@ def test_human_bursts_record_the_same_messages(domain_id, tmp_path):
     from dct_mount_sim.ros import topics as T
 
     payloads = {}
-    # (human_burst_ticks, recorder_feed): the feed (one message per burst and node) against the
-    # recorder subscribing to every human-facing topic itself
-    for burst, feed in ((1, False), (7, True), (7, False)):
+    # (human_burst_ticks, recorder_feed, record_pace): the feed (one message per burst and node)
+    # against the recorder subscribing to every human-facing topic itself; the feed taken by the
+    # recorder driver and by the plain recorder node
+    for burst, feed, pace in ((1, False, True), (7, True, True), (7, False, True), (7, True, False)):
         h = start("start", overrides=["scenario.duration_s=0.05"], record=True,
-                  record_dir=str(tmp_path / f"bag{burst}{feed}"), domain_id=domain_id, timeout_s=60.0,
-                  human_burst_ticks=burst, recorder_feed=feed)
+                  record_dir=str(tmp_path / f"bag{burst}{feed}{pace}"), domain_id=domain_id, timeout_s=60.0,
+                  human_burst_ticks=burst, recorder_feed=feed, record_pace=pace)
         assert wait_or_stop(h, 240) == 0, h.error
         assert h.result["recording_complete"] is True, h.result.get("recording_missing")
         with BagReader(h.recording_path) as bag:
@@ -104,13 +105,13 @@ def test_human_bursts_record_the_same_messages(domain_id, tmp_path):
             got = {}
             for m in bag.messages(human, raw=True):
                 got.setdefault(m.topic, []).append(m.data)
-        payloads[burst, feed] = got
-    ref = payloads[1, False]
+        payloads[burst, feed, pace] = got
+    ref = payloads[1, False, True]
     assert set(ref) == {t.topic for t in T.HUMAN_TOPICS}
     for topic, msgs in ref.items():
         assert len(msgs) == 52, topic  # 51 ticks (duration/H + 1) plus the initial outputs
-        assert payloads[7, True][topic] == msgs, topic
-        assert payloads[7, False][topic] == msgs, topic
+        for case in ((7, True, True), (7, False, True), (7, True, False)):
+            assert payloads[case][topic] == msgs, (case, topic)
 
 
 def test_viewer_gets_every_message_of_a_recorded_run(domain_id, tmp_path):
