@@ -214,3 +214,101 @@ def encode_clock(ns: int) -> bytes:
 
 
 ODOM_DOUBLES = 7 + 36 + 6 + 36
+
+
+# the recorder feed (topics.FEED_TOPIC) --------------------------------------------------------
+_FEED_PREFIX = HEADER + _U32.pack(0) + _U32.pack(0)  # MultiArrayLayout: no dims, data_offset 0
+
+
+def feed_entry_prefix(topic: str) -> bytes:
+    """The bytes that start every feed entry of ``topic``: ``uint8`` name length, the name."""
+    name = topic.encode()
+    if not 0 < len(name) < 256:
+        raise ValueError(f"feed entry: topic name of {len(name)} bytes (1..255 allowed): {topic!r}")
+    return bytes([len(name)]) + name
+
+
+def feed_entry(prefix: bytes, data: bytes) -> bytes:
+    """One feed entry: ``prefix`` (:func:`feed_entry_prefix`), ``uint32`` length, the CDR bytes."""
+    return prefix + _U32.pack(len(data)) + data
+
+
+def encode_feed(entries) -> bytes:
+    """Serialised ``std_msgs/UInt8MultiArray`` whose ``data`` is the concatenated ``entries``
+    (:func:`feed_entry`), in publication order."""
+    payload = b"".join(entries)
+    return _FEED_PREFIX + _U32.pack(len(payload)) + payload
+
+
+def decode_feed(data: bytes) -> list[tuple[str, bytes]]:
+    """``[(topic, CDR bytes)]`` of a serialised feed message, in order; malformed bytes raise
+    ``ValueError``."""
+    if len(data) < 16 or data[:4] != HEADER or _U32.unpack_from(data, 4)[0] != 0:
+        raise ValueError("recorder feed: not a UInt8MultiArray without dimensions")
+    (n,) = _U32.unpack_from(data, 12)
+    pos, end = 16, 16 + n
+    if not 0 <= len(data) - end < 4:  # a taken message is padded to a multiple of 4 bytes
+        raise ValueError(f"recorder feed: data of {n} bytes in a message of {len(data)}")
+    mv = memoryview(data)
+    out = []
+    while pos < end:
+        k = data[pos]
+        topic = bytes(mv[pos + 1:pos + 1 + k]).decode()
+        pos += 1 + k
+        if pos + 4 > end:
+            raise ValueError("recorder feed: entry cut short")
+        (size,) = _U32.unpack_from(data, pos)
+        pos += 4
+        if pos + size > end:
+            raise ValueError("recorder feed: entry cut short")
+        out.append((topic, bytes(mv[pos:pos + size])))
+        pos += size
+    return out
+
+
+class FeedBlock:
+    """The feed entries of one human-facing topic for a whole burst, built at once: ``m`` rows of
+    ``prefix`` (:func:`feed_entry_prefix`), ``uint32`` length and the codec's message template,
+    the stamps and float64 values written column-wise (the same bytes as ``m`` calls of the
+    codec's ``encode`` wrapped in :func:`feed_entry`).
+
+    Parameters
+    ----------
+    prefix : bytes
+        The topic's entry prefix.
+    codec : JointStateCodec or StampedCodec
+        The topic's message layout.
+    """
+
+    def __init__(self, prefix: bytes, codec):
+        template = codec._template
+        head = prefix + _U32.pack(len(template))
+        self.row = np.frombuffer(head + template, dtype=np.uint8)
+        self.base = len(head)
+        if isinstance(codec, StampedCodec):
+            self.blocks = [(codec.offset, codec.n)]
+        else:
+            self.blocks = [(off, size) for off, size in codec.offsets]
+
+    def encode(self, ns, *values) -> bytes:
+        """Entries of the messages stamped ``ns`` (int64 ns, shape (m,)) with, per float64 block
+        of the layout (JointState: position, velocity, effort with a nonzero length; Stamped:
+        its one block), an array of shape (m, block size)."""
+        ns = np.asarray(ns, dtype=np.int64)
+        m, b = len(ns), self.base
+        rows = np.tile(self.row, (m, 1))
+        sec, nsec = np.divmod(ns, NS)
+        rows[:, b + 4:b + 8] = sec.astype("<i4").view(np.uint8).reshape(m, 4)
+        rows[:, b + 8:b + 12] = nsec.astype("<u4").view(np.uint8).reshape(m, 4)
+        blocks = [(off, size) for off, size in self.blocks if size]
+        if len(values) != len(blocks):
+            raise ValueError(f"FeedBlock: {len(blocks)} value blocks expected, got {len(values)}")
+        for (off, size), v in zip(blocks, values, strict=True):
+            v = np.ascontiguousarray(v, dtype="<f8").reshape(m, size)
+            rows[:, b + off:b + off + 8 * size] = v.view(np.uint8).reshape(m, 8 * size)
+        return rows.tobytes()
+
+
+def physical_ns_array(t_s) -> np.ndarray:
+    """:func:`..nodes.base.physical_ns` of each time in ``t_s`` (s): int64 ns, rounded half to even."""
+    return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
