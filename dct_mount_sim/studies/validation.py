@@ -394,16 +394,14 @@ def markdown(report: Report) -> str:
         "| stiffness scale | amplitude [m/s^3] | jerk_dominant_hz [Hz] | de-trended [Hz] | mount modes [Hz] |",
         "| ---: | ---: | ---: | ---: | --- |",
     ]
-    doms = []
     for rid in STIFFNESS_SWEEP:
         r = report.row(rid)
         scale = dict(r.target.set).get(K_SCALE, "1")
         modes = "-" if not r.modes_hz else f"{min(r.modes_hz):.3g} .. {max(r.modes_hz):.3g}"
         lines.append(f"| x{scale} | {fmt_num(r.ours)} | {fmt_num(r.dominant_hz)} | "
                      f"{fmt_num(r.dominant_detrended_hz)} | {modes} |")
-        doms.append(r.dominant_detrended_hz)
-    if all(d is not None for d in doms):
-        rising = all(b > a for a, b in zip(doms, doms[1:], strict=False))
+    rising = _rising(report)
+    if rising is not None:
         lines += ["", "De-trended dominant frequency rises with stiffness: " + ("yes." if rising else "**no**.")]
     lines += ["", "## Driveability of the validation cases", "",
               "The paper reports jerk only; these are the project's driveability metrics of the same windows",

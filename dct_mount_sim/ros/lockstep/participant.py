@@ -315,7 +315,8 @@ class Participant(Agent):
 
     SUBSCRIBER_CHECK_TICKS = 100
     """A bundle consumed in this process only is published on DDS from the first multiple of this
-    many ticks at which it has a subscriber (a viewer) on, until one at which it has none."""
+    many ticks at which it has a subscriber (a viewer) on, until one at which it has none; the
+    nodes re-check their human-facing topics and the recorder feed at the same ticks."""
     STALL_REPORT_S = 0.3
     """Wall seconds without a step after which the exact tick is sent on /sim/progress."""
     BACKSTOP_FACTOR = 2.0

@@ -184,12 +184,13 @@ class ParticipantNode(Node):
         burst = self.params["human_burst_ticks"]
         active = [False]
         check_subscribers = self._check_human_subscribers
+        check_ticks = L.Participant.SUBSCRIBER_CHECK_TICKS
 
         rows = self._burst_rows
         ports = self.HUMAN_PORTS
 
         def on_outputs(k, out):
-            if k % 100 == 0:  # re-check for subscribers (and the recorder's feed) every 100 ticks
+            if k % check_ticks == 0:  # re-check for subscribers (and the recorder's feed)
                 active[0] = check_subscribers()
             if active[0] and (k % period == 0 or k == n_last):
                 if self._make_any:
@@ -389,7 +390,8 @@ class HumanPublisher:
     published on the topic: at once with ``human_burst_ticks`` 1, else held in the node's list and
     published in order with the rest of the burst (at the burst's last tick and at the run's last
     tick). With :attr:`feed` (the recorder subscribes to the feed) it becomes an entry of the
-    burst's one message on :data:`..topics.FEED_TOPIC`. The node sets both every 100 ticks."""
+    burst's one message on :data:`..topics.FEED_TOPIC`. The node sets both every
+    :attr:`..lockstep.participant.Participant.SUBSCRIBER_CHECK_TICKS` ticks."""
 
     __slots__ = ("pub", "direct", "feed", "_now", "_held", "_feed", "prefix")
 
