@@ -307,8 +307,15 @@ def _rising(report: Report) -> bool | None:
     return all(b > a for a, b in zip(doms, doms[1:], strict=False))
 
 
-def goal_lines(report: Report, n_yes: int, n_checked: int) -> list[str]:
+def direction_counts(report: Report) -> tuple[int, int]:
+    """(rows in the paper's direction, rows whose direction is checked)."""
+    checked = [r for r in report.rows if r.same_direction is not None]
+    return sum(1 for r in checked if r.same_direction), len(checked)
+
+
+def goal_lines(report: Report) -> list[str]:
     """The "Calibration goals" list: each goal, the figure reached and met / **not met**."""
+    n_yes, n_checked = direction_counts(report)
     def verdict(ok):
         return "met" if ok else "**not met**"
     out = ["Calibration goals (the reasons for a goal not met and the best figures found: docs/studies.md,",
@@ -362,13 +369,12 @@ def markdown(report: Report) -> str:
     ]
     for r in table_rows(report):
         lines.append("| " + " | ".join(r) + " |")
-    ok = [r for r in report.rows if r.same_direction is not None]
-    n_yes = sum(1 for r in ok if r.same_direction)
+    n_yes, n_checked = direction_counts(report)
     within = [r for r in report.rows if r.ratio is not None and 0.5 <= r.ratio <= 2.0]
     n_num = sum(1 for r in report.rows if r.ratio is not None)
     lines += [
         "",
-        f"Summary: {n_yes} of {len(ok)} checked directions agree with the paper; {len(within)} of {n_num} "
+        f"Summary: {n_yes} of {n_checked} checked directions agree with the paper; {len(within)} of {n_num} "
         "numbers are within a factor 2 of the paper's.",
         "",
         "Calibration targets (fitted): " + ", ".join(
@@ -379,7 +385,7 @@ def markdown(report: Report) -> str:
         + ". The reasons, and the goals the calibration did not reach: docs/studies.md, Calibration record.",
         "",
     ]
-    lines += goal_lines(report, n_yes, len(ok))
+    lines += goal_lines(report)
     lines += [
         "",
         "## Dominant jerk frequency in the start stiffness sweep",
@@ -429,4 +435,5 @@ def format_text(report: Report) -> str:
         out += ["", "driveability (docs/metrics.md)", "  ".join(h.ljust(w) for h, w in zip(dheads, dw, strict=True)),
                 "  ".join("-" * w for w in dw)]
         out += ["  ".join(v.ljust(w) for v, w in zip(r, dw, strict=True)).rstrip() for r in drows]
+    out += [""] + [line.replace("**", "") for line in goal_lines(report)]
     return "\n".join(out)

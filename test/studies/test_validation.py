@@ -92,6 +92,8 @@ def test_calibration_goals_say_met_or_not_met():
     assert "* start without mount within a factor 2 of the paper's: 5 against 4 (ratio 1.25): met" in md
     assert "* every checked row in the paper's direction: 12 of 13: **not met**" in md  # the after_shift row
     assert "* de-trended launch frequency rising with stiffness: met" in md
+    text = V.format_text(V.Report(list(rows.values()), "abc"))  # the terminal gets the same list
+    assert "* every checked row in the paper's direction: 12 of 13: not met" in text
     low = fake_results()
     for t in V.PAPER_TARGETS:
         if t.id == "start.launch.6dof":
