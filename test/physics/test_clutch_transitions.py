@@ -4,7 +4,7 @@ A clutch locks when its slip crosses zero with the torque the lock needs within 
 capacity, holds while that torque stays within it and unlocks only above it (docs/model.md,
 "Clutches"). Checked here, in every scenario: each clutch locks once per engagement and is
 released once (no lock-slip-lock or slip-lock-slip: successive transitions at least 20 ms
-apart); and the clutch torque has no spike at a transition: no 1 ms change near a transition
+apart, with and without the mount); and the clutch torque has no spike at a transition: no 1 ms change near a transition
 exceeds a quarter of the clutch's largest torque.
 """
 
@@ -63,9 +63,16 @@ def test_shift_hands_over_without_spikes(runs):
             assert largest_jump_near(res, clutch, t) < SPIKE_FRACTION * peak, (clutch, t, peak)
 
 
+@pytest.fixture(scope="module")
+def rigid_runs():
+    """The same scenarios with the powertrain bolted to the body (``--no-mount``)."""
+    return {name: run_monolithic(load_config(name, no_mount=True)) for name in ("start", "shift", "tip_in_out")}
+
+
+@pytest.mark.parametrize("mount", ["6dof", "rigid"])
 @pytest.mark.parametrize("name", ["start", "shift", "tip_in_out"])
-def test_no_lock_slip_lock_within_20_ms(runs, name):
-    res = runs[name]
+def test_no_lock_slip_lock_within_20_ms(runs, rigid_runs, name, mount):
+    res = (runs if mount == "6dof" else rigid_runs)[name]
     for clutch in (1, 2):
         times = [t for t, _ in transitions(res, clutch)]
         gaps = np.diff(times)
