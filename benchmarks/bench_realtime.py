@@ -7,7 +7,7 @@ reached) and the achieved rtf. Cases: each ``--layouts`` value, with and without
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_realtime.py [--duration 30] [--layouts per-node,single] [--no-record-only]
+    .venv/bin/python benchmarks/bench_realtime.py [--duration 30] [--layouts single,per-node] [--no-record-only]
         [--floor]
 
 ``--floor`` runs the physics-free testing units (same nodes and topics): the lateness the clock
@@ -31,7 +31,7 @@ from dct_mount_sim.launch import start  # noqa: E402
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=30.0, help="sim seconds per run (default 30)")
-    ap.add_argument("--layouts", default="per-node,single")
+    ap.add_argument("--layouts", default="single,per-node")
     ap.add_argument("--no-record-only", action="store_true", help="skip the recorded runs")
     ap.add_argument("--floor", action="store_true",
                     help="the physics-free testing units instead (the clock's own lateness, middleware only)")

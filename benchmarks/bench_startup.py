@@ -9,7 +9,7 @@ best / median are printed, since the machine is shared and noisy.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_startup.py [--repeat 5] [--layouts plant-clock-control,per-node,single] [--record]
+    .venv/bin/python benchmarks/bench_startup.py [--repeat 5] [--layouts single,plant-clock-control,per-node] [--record]
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def one(layout: str, record: bool, domain: int, spawn: str) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--layouts", default="plant-clock-control,per-node,single",
+    ap.add_argument("--layouts", default="single,plant-clock-control,per-node",
                     help="comma-separated launch --layout values (names; a grouping with ',' cannot be given)")
     ap.add_argument("--record", action="store_true", help="also the recorded launch of each layout")
     ap.add_argument("--spawn", default="fork,exec", help="comma-separated launch --spawn values to compare")

@@ -15,10 +15,11 @@ from __future__ import annotations
 import sys
 import time
 
-KERNEL_NAMES = ("advance_driveline", "advance_mount", "driveline_rhs", "engine_waveform", "engine_torque_wave",
-                "full_rhs", "advance_monolithic")
-"""The kernels of :mod:`dct_mount_sim.solvers.kernels` that Python code calls (the others are
-compiled into these)."""
+KERNEL_NAMES = ("solvers.kernels.advance_driveline", "solvers.kernels.advance_mount", "solvers.kernels.driveline_rhs",
+                "solvers.kernels.engine_waveform", "solvers.kernels.engine_torque_wave", "solvers.kernels.full_rhs",
+                "solvers.kernels.advance_monolithic", "cosim.frame.wheel_relative")
+"""The kernels Python code calls, as ``module.function`` below :mod:`dct_mount_sim` (the others
+are compiled into these)."""
 
 
 def cache_is_cold() -> bool:
@@ -27,10 +28,11 @@ def cache_is_cold() -> bool:
 
     Uses the dispatcher's cache object (numba internals, stable since numba 0.49); when that
     cannot be read the answer is True, so the caller warms up (cheap on a warm cache)."""
-    from .solvers import kernels
+    import importlib
 
     for name in KERNEL_NAMES:
-        disp = getattr(kernels, name)
+        module, func = name.rsplit(".", 1)
+        disp = getattr(importlib.import_module(f"{__package__}.{module}"), func)
         try:
             index = disp._cache._cache_file._load_index()
         except Exception:  # noqa: BLE001 - unknown numba layout: treat as cold

@@ -27,6 +27,7 @@ from ..params import Config
 from ..params.schema import MAX_CLUTCH_FORCE_N
 from ..physics.clutch import static_capacity
 from ..physics.driveline import D_C10, D_CL_N, D_CL_R, D_K10, D_MU_S, M_LOCK1, M_LOCK2, preselect_gears
+from ..physics.engine import mean_torque
 from ..physics.gears import EVEN_GEARS, ODD_GEARS, gear_slot
 from ..physics.steady import initial_state
 from ..physics.vehicle import N_MOUNT_STATES, S_OMW, S_THW, mount_forces, mount_vehicle_deriv, road_load
@@ -43,6 +44,7 @@ from ..solvers.kernels import (
 )
 from ..solvers.monolithic import kernel_args
 from ..solvers.stability import check_model
+from .frame import wheel_relative
 from .unit import PortSpec, Unit, UnitState
 
 WHEEL_STATE_DOC = ("t [s], wheel angle [rad], speed [rad/s], accel [rad/s^2], housing rotation about the crank "
@@ -133,8 +135,6 @@ class EngineUnit(_Base):
                            p.map_throttle, p.map_speed, p.map_torque, torque)
         engine_waveform(self.t(tick) - t_c, W, self.h_comm_s, pred, throttle, p.engine_p,
                         p.map_throttle, p.map_speed, p.map_torque, dummy, shake)
-        from ..physics.engine import mean_torque
-
         tm = mean_torque(throttle, crank[2], p.map_throttle, p.map_speed, p.map_torque)
         return {"torque_waveform": torque, "shaking_waveform": shake,
                 "engine_state": np.array([self.t(tick + 1), torque[0], tm, crank[2]])}
@@ -186,7 +186,13 @@ class DrivelineUnit(_Base):
             PortSpec.declared("gear_state", self.n_w, "t [s], gear engaged on the odd and even shafts"),
         )
         self._wheel_port = self.inputs[3]
+        fields = [self._wheel_port.index(f) for f in
+                  ("t", "angle", "speed", "accel", "housing_angle", "housing_rate", "housing_accel")]
+        self._wheel_fields = None if fields == list(range(7)) else np.array(fields)  # the kernel's order
         self._moment_slice = self.outputs[1].slice("housing_moment")
+        self._no_wave = np.zeros(4 * self.n_w)
+        dp = self.plant.driveline.dp
+        self._clutch_geometry = (float(dp[D_CL_N]), float(dp[D_CL_R]), float(dp[D_MU_S]))
 
     def initial_state(self) -> UnitState:
         return UnitState(self.x0[:30].copy(), {"mode": self.init.mode.copy(), "slots": self.init.slots.copy(),
@@ -197,16 +203,20 @@ class DrivelineUnit(_Base):
         mode = state.discrete["mode"]
         slots = state.discrete["slots"]
         t_end = self.t(tick_end)
-        dd = self.plant.driveline
         alpha = state.discrete["alpha"]
-        cap = [static_capacity(f, dd.dp[D_CL_N], dd.dp[D_CL_R], dd.dp[D_MU_S]) for f in fn]
+        n_s, r, mu = self._clutch_geometry
+        cap = [static_capacity(f, n_s, r, mu) for f in fn]
+        w_drum, w_1, w_2 = float(x[18]), float(x[19]), float(x[23])  # Python floats: same IEEE arithmetic
         clutch = np.array([t_end,
-                           x[18] - x[19], t_c[0], mode[M_LOCK1], cap[0], fn[0],
-                           x[18] - x[23], t_c[1], mode[M_LOCK2], cap[1], fn[1], x[18]])
+                           w_drum - w_1, t_c[0], mode[M_LOCK1], cap[0], fn[0],
+                           w_drum - w_2, t_c[1], mode[M_LOCK2], cap[1], fn[1], w_drum])
         gears = np.array([t_end, ODD_GEARS[slots[0]], EVEN_GEARS[slots[1]]], dtype=float)
+        joints = np.empty(46)
+        joints[0] = t_end
+        joints[1:31] = x[:30]
+        joints[31:46] = alpha
         return {"crank_state": np.array([t_end, x[0], x[15], alpha[0]]), "reaction_waveform": wave,
-                "joint_states": np.concatenate([[t_end], x[:30], alpha]), "clutch_states": clutch,
-                "gear_state": gears}
+                "joint_states": joints, "clutch_states": clutch, "gear_state": gears}
 
     def initial_outputs(self, state: UnitState):
         state.discrete["alpha"] = self.dx0[15:30].copy()
@@ -279,46 +289,15 @@ class DrivelineUnit(_Base):
         added, ``d2(psi)/dt2 = g (M_h - M_h(t_(n-1)))`` with ``g = e^T J^-1 e``: the engine-order
         vibration of the housing is mass-controlled, and it is what the extrapolation cannot
         predict (docs/cosim.md)."""
-        w = self._wheel_port
-        t_w, ang, spd, w_acc = w.get(wi, "t"), w.get(wi, "angle"), w.get(wi, "speed"), w.get(wi, "accel")
-        h_ang, h_rate, h_acc = w.get(wi, "housing_angle"), w.get(wi, "housing_rate"), w.get(wi, "housing_accel")
-        tau = self.t(n) - t_w
-        th = ang + spd * tau + 0.5 * w_acc * tau * tau
-        om = spd + w_acc * tau
-        psi = h_ang + h_rate * tau + 0.5 * h_acc * tau * tau
-        psi_d = h_rate + h_acc * tau
-        psi_dd = h_acc
-        # frame term over the window: psi_dd(t) = r(t) + g M_h(t), the housing's response g M_h
-        # to the moment this unit computes plus the rest r (mount forces, shaking force),
-        # extrapolated by a parabola through its values at t_(n-3), t_(n-2), t_(n-1)
-        frame = (h_acc, 0.0, 0.0, 0.0, 0.0)
         last = state.discrete.get("last_wave")
-        if last is not None and abs(tau - self.h_comm_s) < 1e-12:
-            W = self.n_w
-            moment = last[self._moment_slice]
-            dm = moment - moment[0]
-            dt = self.h_comm_s / (W - 1)
-            g = self.g_housing
-            acc = g * dm
-            vel = np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dt)])
-            pos = np.sum(0.5 * (vel[1:] + vel[:-1]) * dt)
-            psi += pos
-            psi_d += vel[-1]
-            psi_dd += acc[-1]
-            m_ref = last[3 * W]
-            h = self.h_comm_s
-            r1 = h_acc - g * m_ref
-            hist = state.discrete.setdefault("frame_rest", [])
-            d1 = d2 = 0.0  # backward differences of r
-            if len(hist) >= 1:
-                d1 = r1 - hist[-1]
-            if len(hist) >= 2:
-                d2 = r1 - 2.0 * hist[-1] + hist[-2]
-            hist.append(r1)
-            del hist[:-2]
-            # Newton backward parabola in a = (t - t_n) / h: r1 + (a + 1) d1 + (a + 1)(a + 2) d2 / 2
-            frame = (g * m_ref + r1 + d1 + d2, m_ref, g, (d1 + 1.5 * d2) / h, 0.5 * d2 / (h * h))
-        return np.array([0.0, th - psi, om - psi_d, w_acc - psi_dd, *frame])
+        hist = state.discrete.get("frame_rest")
+        if hist is None:  # count, then r at t_(n-3) and t_(n-2): the parabola of the frame term
+            hist = state.discrete["frame_rest"] = np.zeros(3)
+        out = np.empty(9)
+        wheel_relative(wi if self._wheel_fields is None else wi[self._wheel_fields], self.t(n), self.h_comm_s,
+                       self._no_wave if last is None else last, last is not None, self._moment_slice.start,
+                       self.n_w, self.g_housing, hist, out)
+        return out
 
 
 class MountVehicleUnit(_Base):
@@ -343,6 +322,8 @@ class MountVehicleUnit(_Base):
                 "t [s], powertrain displacement (6) [m, rad] and rates (6)"),
         )
 
+        self._slip_tyre = cfg.vehicle.tyre_model == "slip"
+
     def initial_state(self) -> UnitState:
         return UnitState(self.x0[30:NX].copy())
 
@@ -356,16 +337,26 @@ class MountVehicleUnit(_Base):
         mount_vehicle_deriv(xm, t_hs, m_h, f_s, mv.vp, mv.minv, mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl,
                             mv.arm, np.zeros(6), dxm)
         e = mv.e_crank
-        if self.cfg.vehicle.tyre_model == "slip":  # the wheel's own states (docs/model.md, "Tyre")
+        x_v, v_v = float(xm[12]), float(xm[13])
+        if self._slip_tyre:  # the wheel's own states (docs/model.md, "Tyre")
             wheel = (xm[S_THW], xm[S_OMW], dxm[S_OMW])
         else:
-            wheel = (xm[12] / rw, xm[13] / rw, a_v / rw)
+            wheel = (x_v / rw, v_v / rw, a_v / rw)
+        mf = np.empty(10)
+        mf[0] = t
+        mf[1:] = forces.ravel()
+        mt = np.empty(7)
+        mt[0] = t
+        mt[1:] = total
+        pt = np.empty(13)
+        pt[0] = t
+        pt[1:] = xm[:12]
         return {
             "wheel_state": np.array([t, *wheel, xm[3:6] @ e, xm[9:12] @ e, dxm[9:12] @ e]),
-            "vehicle_state": np.array([t, xm[12], xm[13], a_v, jerk, f_load, t_hs]),
-            "mount_forces": np.concatenate([[t], forces.ravel()]),
-            "mount_total": np.concatenate([[t], total]),
-            "powertrain_state": np.concatenate([[t], xm[:12]]),
+            "vehicle_state": np.array([t, x_v, v_v, a_v, jerk, f_load, t_hs]),
+            "mount_forces": mf,
+            "mount_total": mt,
+            "powertrain_state": pt,
         }
 
     def initial_outputs(self, state: UnitState):
@@ -404,9 +395,13 @@ class ShiftControllerUnit(_Base):
                         PortSpec.declared("gear_command", self.n_w, "gear on the odd and even shafts"),
                         PortSpec.declared("throttle_command", self.n_w, "throttle 0..1"))
         self._in = {p.name: p for p in self.inputs}
-
-    def _in_get(self, port: str, inputs, field: str) -> float:
-        return self._in[port].get(inputs[port], field)
+        cs = self._in["clutch_states"]
+        # the offsets of the fields read every tick
+        self._i_drum, self._i_lock1, self._i_lock2, self._i_slip1, self._i_slip2 = (
+            cs.index(f) for f in ("drum_speed", "clutch1_locked", "clutch2_locked", "clutch1_slip", "clutch2_slip"))
+        self._i_crank = self._in["crank_state"].index("speed")
+        self._i_wheel = self._in["wheel_state"].index("speed")
+        self._i_pedal = self._in["driver_command"].index("pedal")
 
     def initial_state(self) -> UnitState:
         return UnitState(np.zeros(0), {"controller": make_controller(self.cfg, self.init)})
@@ -417,13 +412,12 @@ class ShiftControllerUnit(_Base):
 
     def step(self, state: UnitState, inputs):
         n = state.tick
-        cs, get = self._in["clutch_states"], self._in_get
         c = inputs["clutch_states"]
-        drum = cs.get(c, "drum_speed")
-        meas = Measurements(get("crank_state", inputs, "speed"),
-                            (cs.get(c, "clutch1_locked") > 0.5, cs.get(c, "clutch2_locked") > 0.5),
-                            (drum - cs.get(c, "clutch1_slip"), drum - cs.get(c, "clutch2_slip")),
-                            get("wheel_state", inputs, "speed"), get("driver_command", inputs, "pedal"))
+        drum = float(c[self._i_drum])
+        meas = Measurements(float(inputs["crank_state"][self._i_crank]),
+                            (float(c[self._i_lock1]) > 0.5, float(c[self._i_lock2]) > 0.5),
+                            (drum - float(c[self._i_slip1]), drum - float(c[self._i_slip2])),
+                            float(inputs["wheel_state"][self._i_wheel]), float(inputs["driver_command"][self._i_pedal]))
         cmd = state.discrete["controller"].update(self.t(n), meas)
         state.tick += 1
         return {"clutch_command": np.array(cmd.clutch_force_n, float), "gear_command": np.array(cmd.gears, float),

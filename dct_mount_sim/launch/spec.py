@@ -64,7 +64,7 @@ LAYOUTS = {
 """Named layouts: which nodes share a process (``None``: one process per node). The nodes stay
 separate nodes (own names, parameters, topics) on one wait loop per process; the recorder always
 runs in a process of its own (the bag must survive a crash of the simulation processes)."""
-DEFAULT_LAYOUT = "plant-clock-control"
+DEFAULT_LAYOUT = "single"
 
 RESOLVED_CONFIG = "config.resolved.yaml"
 """Name of the resolved configuration in the run folder (node parameter ``config_file``)."""
@@ -508,7 +508,13 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
     # tick 0 waits for the asked-for listeners (a viewer) and for the recorder's subscriptions
     # the human-facing topics of the nodes the launcher starts (an outside node's own are subscribed)
     ours = {h.topic for h in T.HUMAN_TOPICS if h.unit in participants}
+    # and the command topics of a launched controller (an outside one's are subscribed)
+    commanders = {u for (u, _port) in T.COMMAND_PORTS if u in participants}
+    ours |= {topic for (u, _port), (topic, _f, _n) in T.COMMAND_PORTS.items() if u in commanders}
     fed_topics = [t for t in recorded_topics if t in ours] if fed else []
+    if fed:
+        for u in commanders:
+            per_node[u]["feed_commands"] = True
     waits = set(spec.wait_for) | ({t for t in recorded_topics if t != T.STATUS_TOPIC and t not in fed_topics}
                                   if spec.record else set())
     if fed_topics:

@@ -285,6 +285,7 @@ class FeedBlock:
         head = prefix + _U32.pack(len(template))
         self.row = np.frombuffer(head + template, dtype=np.uint8)
         self.base = len(head)
+        self._tiled = None
         if isinstance(codec, StampedCodec):
             self.blocks = [(codec.offset, codec.n)]
         else:
@@ -296,7 +297,9 @@ class FeedBlock:
         its one block), an array of shape (m, block size)."""
         ns = np.asarray(ns, dtype=np.int64)
         m, b = len(ns), self.base
-        rows = np.tile(self.row, (m, 1))
+        if self._tiled is None or len(self._tiled) != m:  # a burst's size repeats: tiled once
+            self._tiled = np.tile(self.row, (m, 1))
+        rows = self._tiled.copy()
         sec, nsec = np.divmod(ns, NS)
         rows[:, b + 4:b + 8] = sec.astype("<i4").view(np.uint8).reshape(m, 4)
         rows[:, b + 8:b + 12] = nsec.astype("<u4").view(np.uint8).reshape(m, 4)

@@ -68,7 +68,8 @@ def describe(scenario: str = "start") -> dict:
                        "publishers": [h.unit], "subscribers": [], "content": h.description,
                        "frame": h.frame})
     topics.append({"topic": T.FEED_TOPIC, "type": T.UINT8_MULTI_ARRAY, "kind": "feed", "qos": QOS_TEXT["feed"],
-                   "publishers": sorted({h.unit for h in T.HUMAN_TOPICS}, key=list(units).index),
+                   "publishers": sorted({h.unit for h in T.HUMAN_TOPICS} | {u for u, _p in T.COMMAND_PORTS},
+                                        key=list(units).index),
                    "subscribers": ["recorder"]})
     participants = list(units)
     topics.append({"topic": T.CLOCK_TOPIC, "type": T.CLOCK, "kind": "clock", "qos": QOS_TEXT["clock"],

@@ -9,7 +9,8 @@ bag) but spins it differently:
   that fell behind catches up in batches;
 * it publishes ``/sim/progress`` (name ``[recorder]``, stamp = the newest stamp it has written
   on the followed topic, parameter ``follow_topic``, default ``/dct/clutch_command``: a
-  lockstep topic stamped every tick). ``sim_clock`` with ``followers: [recorder]`` then never
+  lockstep topic stamped every tick, taken from its entries in the recorder feed when the
+  launcher's controller feeds it). ``sim_clock`` with ``followers: [recorder]`` then never
   lets the simulation run more than ``lead_ticks`` ahead of what is in the bag, so the
   recorder's keep-last history cannot overflow and the recording is complete;
 * with ``use_sim_time`` its clock (the bag's log time) follows the stamps of that topic, tick by
@@ -154,7 +155,11 @@ def run(node, stop: StopRequest, follow_topic: str) -> None:
                             newest_raw[topic] = taken[0]  # decoded only when idle (below)
                             took_data = True
                         elif kind == "feed":  # the human-facing messages of a burst, each into its topic
-                            node.record_feed(taken[0], override_ns[0] if sim_time else time.time_ns())
+                            ns = node.record_feed(taken[0], override_ns[0] if sim_time else time.time_ns(),
+                                                  follow)
+                            if ns > last_ns[0]:  # the followed topic is fed (the launcher's controller)
+                                last_ns[0] = override_ns[0] = ns
+                                clock.set_ros_time_override(Time(nanoseconds=ns))
                             took_data = True
                             continue
                         if recorded:

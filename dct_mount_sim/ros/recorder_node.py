@@ -163,7 +163,8 @@ class Recorder(Node):
         self._subs = {}
         self._added: set[str] = set()
         self._closed = False
-        self._deferred = {t for t, ty in self._types.items() if ty and t in ADAPTIVE_DURABILITY_TOPICS}
+        self._deferred = {t for t, ty in self._types.items()
+                          if ty and t in ADAPTIVE_DURABILITY_TOPICS and t not in self._fed}
         for topic, type_name in self._types.items():
             if type_name and topic not in self._deferred and topic not in self._fed:
                 self._subscribe(topic, type_name)
@@ -277,22 +278,27 @@ class Recorder(Node):
     def _on_feed(self, data: bytes) -> None:
         self.record_feed(data, self.get_clock().now().nanoseconds)
 
-    def record_feed(self, data: bytes, log_ns: int) -> None:
+    def record_feed(self, data: bytes, log_ns: int, follow: str = "") -> int:
         """Write the entries of fed topics in one feed message (CDR ``data``), in order, each as a
         message of its own topic at log time ``log_ns`` [ns]; a malformed message is logged
-        (the first few) and skipped."""
+        (the first few) and skipped. Returns the stamp [ns] of the message's last entry of topic
+        ``follow`` (0 if it has none)."""
         try:
             entries = cdr.decode_feed(data)
         except ValueError as exc:
             self._feed_errors += 1
             if self._feed_errors <= 3:
                 self.get_logger().error(f"{FEED_TOPIC}: {exc}; message skipped")
-            return
+            return 0
         fed, newest = self._fed, self.newest_fed
+        last = None
         for topic, payload in entries:
             if topic in fed:
                 self.record(topic, payload, None, log_ns)
                 newest[topic] = payload
+                if topic == follow:
+                    last = payload
+        return cdr.decode_stamp(last) if last is not None and len(last) >= 12 else 0
 
     def record(self, topic: str, data: bytes, info, log_ns: int) -> None:
         """Write one taken message of ``topic`` (CDR ``data``; rclpy's message ``info``, unused:

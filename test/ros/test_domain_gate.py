@@ -107,7 +107,10 @@ def test_wait_for_topics_join_the_clocks_subscriber_wait(tmp_path):
     from dct_mount_sim.launch import spec as S
 
     base = {**{p.name: p.default for p in S.PARAMS}, "scenario": "start"}
-    for record, extra in ((False, set()), (True, {"/dct/clutch_command"})):
+    from dct_mount_sim.ros import topics as T
+
+    # recorded: the recorder takes the launched controller's command topics from its feed
+    for record, extra in ((False, set()), (True, {T.FEED_TOPIC})):
         spec = S.LaunchSpec(**{**base, "record": record, "wait_for": ["/vehicle/jerk"]})
         spec.validate()
         _, per_node = S.node_parameters(spec, tmp_path, str(tmp_path / "bag") if record else None,

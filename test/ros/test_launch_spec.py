@@ -157,8 +157,9 @@ def test_the_launcher_rejects_a_node_value_with_the_nodes_own_message(name, bad)
 
 
 def test_a_recorded_launch_feeds_the_recorder_its_nodes_human_topics(tmp_path):
-    """Recording: the recorder takes the human-facing topics of the nodes the launcher starts from
-    the feed (tick 0 waits for the feed's subscriber, not theirs), the nodes publish them only
+    """Recording: the recorder takes the human-facing topics of the nodes the launcher starts, and
+    the command topics of its controller, from the feed (tick 0 waits for the feed's subscriber,
+    not theirs), the nodes publish them only
     while someone else subscribes, the node of a --wait-for topic from tick 0; an outside node's
     topics are subscribed as before. ``recorder_feed=False``: every topic subscribed, always on."""
     from dct_mount_sim.ros import topics as T
@@ -170,18 +171,28 @@ def test_a_recorded_launch_feeds_the_recorder_its_nodes_human_topics(tmp_path):
         return S.node_parameters(spec, tmp_path, str(tmp_path / "bag"), recorded)[1]
 
     human = {h.topic for h in T.HUMAN_TOPICS}
+    commands = {topic for topic, _f, _n in T.COMMAND_PORTS.values()}
     per_node = params(wait_for=["/vehicle/jerk"])
-    assert set(per_node["recorder"]["fed_topics"]) == human
+    # the launched controller's command topics come through the feed as well
+    assert set(per_node["recorder"]["fed_topics"]) == human | commands
+    assert per_node["shift_controller"]["feed_commands"] is True
+    assert not commands & set(per_node["sim_clock"]["wait_for_subscribers"])
+    assert all("feed_commands" not in per_node[u] for u in ("engine", "driveline", "mount_vehicle", "driver"))
     waits = set(per_node["sim_clock"]["wait_for_subscribers"])
     assert T.FEED_TOPIC in waits and "/vehicle/jerk" in waits and not (human - {"/vehicle/jerk"}) & waits
     assert per_node["mount_vehicle"]["human_topics"] == "always"  # the --wait-for topic's node
     assert per_node["engine"]["human_topics"] == per_node["driveline"]["human_topics"] == "auto"
     outside = params(without=["mount_vehicle"])
     mv = {h.topic for h in T.HUMAN_TOPICS if h.unit == "mount_vehicle"}
-    assert set(outside["recorder"]["fed_topics"]) == human - mv
+    assert set(outside["recorder"]["fed_topics"]) == (human - mv) | commands
     assert mv <= set(outside["sim_clock"]["wait_for_subscribers"])
+    # an outside controller publishes its commands itself: the recorder subscribes to them
+    own = params(without=["shift_controller"])
+    assert set(own["recorder"]["fed_topics"]) == human
+    assert commands <= set(own["sim_clock"]["wait_for_subscribers"])
     off = params(recorder_feed=False)
     assert "fed_topics" not in off["recorder"] and T.FEED_TOPIC not in off["sim_clock"]["wait_for_subscribers"]
-    assert human <= set(off["sim_clock"]["wait_for_subscribers"])
+    assert (human | commands) <= set(off["sim_clock"]["wait_for_subscribers"])
+    assert "feed_commands" not in off["shift_controller"]
     assert all(off[u]["human_topics"] == "always" and off[u]["recorder_feed"] is False
                for u in ("engine", "driveline", "mount_vehicle"))

@@ -55,18 +55,24 @@ def test_bad_layout_is_a_one_line_launch_error(spec, message):
         start("dummy", backend=TESTING, record=False, layout=spec)
 
 
-def test_default_layout_takes_the_plants_own_bundles_in_process(domain_id):
-    """In the default layout the plant's bundles reach the plant through the intra-process path:
-    the graph shows only the subscribers in other processes (per-node: every consumer)."""
+def test_grouped_layouts_take_their_own_bundles_in_process(domain_id):
+    """A bundle reaches the units of its own process through the intra-process path: the graph
+    shows only the subscribers in other processes (default, ``single``: none; ``per-node``: every
+    consumer)."""
     import time
 
     import rclpy
 
     from dct_mount_sim.launch.spec import DEFAULT_LAYOUT
 
-    assert DEFAULT_LAYOUT == "plant-clock-control"
+    assert DEFAULT_LAYOUT == "single"
+    bundles = ("/cosim/engine/outputs", "/cosim/driveline/outputs", "/cosim/mount_vehicle/outputs")
+    # engine's bundle: driveline and mount_vehicle; driveline's: engine, mount_vehicle and
+    # shift_controller; mount_vehicle's: driveline and shift_controller
+    expected = {None: (0, 0, 0), "plant-clock-control": (0, 1, 1), "per-node": (2, 3, 2)}
     counts = {}
-    for layout in (None, "per-node"):
+    for layout, want in expected.items():
+        want = dict(zip(bundles, want, strict=True))
         h = start("dummy", backend=TESTING, overrides=["scenario.duration_s=4"], record=False,
                   domain_id=domain_id, layout=layout, rtf=1.0, timeout_s=30.0)
         ctx = rclpy.Context()
@@ -75,10 +81,9 @@ def test_default_layout_takes_the_plants_own_bundles_in_process(domain_id):
         try:
             assert wait_for_clock(domain_id, 0.3, handle=h), h.error
             deadline = time.monotonic() + 10.0
-            while time.monotonic() < deadline:  # until discovery has settled on the driveline bundle
-                seen = {t: node.count_subscribers(t) for t in
-                        ("/cosim/engine/outputs", "/cosim/driveline/outputs", "/cosim/mount_vehicle/outputs")}
-                if seen["/cosim/driveline/outputs"] >= 1 and seen == counts.get(layout, {}):
+            while time.monotonic() < deadline:  # until discovery has settled (twice the same)
+                seen = {t: node.count_subscribers(t) for t in bundles}
+                if seen == want and seen == counts.get(layout):
                     break
                 counts[layout] = seen
                 time.sleep(0.5)
@@ -86,9 +91,4 @@ def test_default_layout_takes_the_plants_own_bundles_in_process(domain_id):
             node.destroy_node()
             rclpy.shutdown(context=ctx)
             h.stop()
-    # engine's bundle: driveline and mount_vehicle (both in the plant); driveline's: engine and
-    # mount_vehicle (plant) and shift_controller; mount_vehicle's: driveline (plant), shift_controller
-    assert counts[None] == {"/cosim/engine/outputs": 0, "/cosim/driveline/outputs": 1,
-                            "/cosim/mount_vehicle/outputs": 1}, counts
-    assert counts["per-node"] == {"/cosim/engine/outputs": 2, "/cosim/driveline/outputs": 3,
-                                  "/cosim/mount_vehicle/outputs": 2}, counts
+        assert counts[layout] == want, (layout, counts)

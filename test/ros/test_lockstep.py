@@ -104,8 +104,9 @@ def test_children_run_under_the_chosen_scheduling_policy(domain_id, sched):
     import time
 
     ov = ["scenario.duration_s=1.0"]
+    # a layout with a process that does not hold sim_clock (the default, single, has one process)
     h = start("dummy", backend=TESTING, overrides=ov, record=False, domain_id=domain_id, rtf=2.0,
-              keep_run_dir=True, timeout_s=30.0, sched=sched)
+              keep_run_dir=True, timeout_s=30.0, sched=sched, layout="plant-clock-control")
     want = {c.name: os.SCHED_OTHER if sched == "other" or "sim_clock" in (c.nodes or (c.name,)) else os.SCHED_BATCH
             for c in h.children}
     assert os.SCHED_BATCH in want.values() or sched == "other"

@@ -54,7 +54,7 @@ def _run_sockets(domain_id, discovery):
     try:
         # an outside node (no profile) sees the clock
         assert wait_for_clock(domain_id, 0.2, handle=h), f"the run did not start: {h.error}"
-        return {c.name: sockets_of(c.proc.pid) for c in h.children}
+        return {"+".join(c.nodes or (c.name,)): sockets_of(c.proc.pid) for c in h.children}
     finally:
         h.stop()
 
@@ -64,7 +64,7 @@ def test_default_discovery_binds_loopback_only(domain_id, monkeypatch):
         monkeypatch.delenv(v, raising=False)
     monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
     per_process = _run_sockets(domain_id, "localhost")
-    held = {node for name in per_process for node in name.split("+")}  # process names: nodes joined by '+'
+    held = {node for name in per_process for node in name.split("+")}  # keys: a process's nodes joined by '+'
     assert held >= {"engine", "driveline", "mount_vehicle", "shift_controller", "driver", "sim_clock"}
     for name, socks in per_process.items():
         assert socks, f"{name}: no socket found"

@@ -98,6 +98,7 @@ class Participant(Agent):
             ot = table[spec.name]
             off, size = next((o, z) for p, o, z in ot.ports if p == spec.name)
             self._in_slices.append((spec.name, in_topics.index(ot), off, size))
+        self._in_views = [(name, ti, off, off + size) for name, ti, off, size in self._in_slices]
         qos = T.port_qos()
         self.bus = bus
         self.local_inputs: list[str] = []
@@ -142,6 +143,7 @@ class Participant(Agent):
                            for _ot, topic in self._out_topics]
         self._progress_pub = None
         self._out_specs = list(self.unit.outputs)
+        self._out_shapes = [(spec.name, (spec.size,)) for spec in self._out_specs]
         # progress heartbeat for sim_clock: every progress_period_ticks ticks and at the end
         self.progress_period = int(progress_period_ticks)
         self._progress_codec = cdr.JointStateCodec((unit_name,), (0, 0, 0))
@@ -180,10 +182,11 @@ class Participant(Agent):
             ports = tuple(p for p, _o, _s in ot.ports)
             pub = self.node.create_publisher(JointState, topic, self._qos)
             self._pubs.append((ports, pub, cdr.PortCodec(ot.names, ot.field, ot.size), local))
-            # a bundle that only units of this process consume goes to DDS only while someone
-            # else subscribes to it (a viewer): the lockstep takes it from the bus
+            # a bundle or command topic that only units of this process consume goes to DDS only
+            # while someone else subscribes to it (a viewer, a recorder that is not fed): the
+            # lockstep takes it from the bus
             consumers = {u for u, un in self._units.items() for s in un.inputs if s.name in ports}
-            only_local = (self.bus is not None and not ot.names and bool(consumers)
+            only_local = (self.bus is not None and bool(consumers)
                           and all(self.bus.is_local(u) for u in consumers))
             self._dds_gated.append(only_local)
             self._dds_on.append(not only_local)
@@ -233,7 +236,9 @@ class Participant(Agent):
             while k in buf:
                 k += 1
             self._in_next[i] = k
-            self._gap_since[i] = None if not any(j > k for j in buf) else self._gap_since[i]
+            # an early stamp opened the gap clock; without one nothing lies beyond k
+            if self._gap_since[i] is not None and not any(j > k for j in buf):
+                self._gap_since[i] = None
 
         return handler, accept
 
@@ -389,18 +394,20 @@ class Participant(Agent):
             else:
                 for buf in self._in_buf:
                     del buf[n]
-                inputs = {name: vectors[ti][off:off + size].copy() for name, ti, off, size in self._in_slices}
+                # views: a unit only reads its inputs (the in-process runner hands every consumer
+                # the producer's own array as well)
+                inputs = {name: vectors[ti][off:end] for name, ti, off, end in self._in_views}
                 try:
                     out = self.unit.step(self.state, inputs)
                 except Exception as exc:  # the unit's own failure: report it, with the tick
                     self._fail(f"{self.name}: unit step failed at tick {n} (t = {n * self.h_ns / NS:g} s): "
                                f"{type(exc).__name__}: {' '.join(str(exc).split())}", EXIT_UNIT)
                     return None
-                for spec in self._out_specs:
-                    v = out.get(spec.name)
-                    if v is None or np.shape(v) != (spec.size,):
-                        self._fail(f"{self.name}: unit output '{spec.name}' at tick {n} has shape "
-                                   f"{None if v is None else np.shape(v)}, expected ({spec.size},)", EXIT_UNIT)
+                for name, shape in self._out_shapes:
+                    v = out.get(name)
+                    if getattr(v, "shape", None) != shape:
+                        self._fail(f"{self.name}: unit output '{name}' at tick {n} has shape "
+                                   f"{None if v is None else np.shape(v)}, expected {shape}", EXIT_UNIT)
                         return None
                 self.next_tick = n + 1
                 self.steps_done += 1

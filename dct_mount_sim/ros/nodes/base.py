@@ -10,6 +10,7 @@ message is printed as ``<node>: <message>`` before anything runs (exit code 2).
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -57,6 +58,8 @@ PARTICIPANT_PARAMS: dict[str, tuple[object, str]] = {
     "recorder_feed": (True, f"while {T.FEED_TOPIC} has a subscriber (the recorder), send it the human-facing "
                             "messages of each burst as one message, whether or not their own topics are "
                             "published"),
+    "feed_commands": (False, f"put the command topics this node publishes into {T.FEED_TOPIC} too (the recorder "
+                             "takes them from there; their own topic then goes out while it has a subscriber)"),
     "command_status": (True, "publish 'commands/<unit>' on /sim/status: rejected inputs (unit count), stale "
                               "stamps, wrong frame ids (when a count changes, at most every 0.5 s, and at exit)"),
     "wait_for_recorder": (False, "before the initial outputs, wait (up to timeout_s) until every recorded "
@@ -173,12 +176,21 @@ class ParticipantNode(Node):
         self._make_any = False  # publish_human has a destination (a topic published, a per-message feed)
         self._feed_burst = False  # the feed is on and this node builds it per burst (feed_burst)
         mode = self.params["human_topics"]
+        # the command topics of this node that go into the feed: (port, FeedBlock); the
+        # recorder takes them from there instead of subscribing (``feed_commands``)
+        self._fed_commands = []
+        if self.params["feed_commands"] and self.params["recorder_feed"]:
+            for ot in T.output_topics(self.UNIT, unit.outputs):
+                if (self.UNIT, ot.ports[0][0]) in T.COMMAND_PORTS:
+                    topic = self.resolve_topic_name(self.topic_names.get(ot.key, ot.topic))
+                    codec = cdr.PortCodec(ot.names, ot.field, ot.size)
+                    self._fed_commands.append((ot.ports[0][0], cdr.FeedBlock(cdr.feed_entry_prefix(topic), codec)))
         if mode != "off":
             self.make_human()
-            if self._human and self.params["recorder_feed"]:
-                from std_msgs.msg import UInt8MultiArray
+        if (self._human or self._fed_commands) and self.params["recorder_feed"] and mode != "off":
+            from std_msgs.msg import UInt8MultiArray
 
-                self._feed_pub = self.create_publisher(UInt8MultiArray, T.FEED_TOPIC, T.feed_qos())
+            self._feed_pub = self.create_publisher(UInt8MultiArray, T.FEED_TOPIC, T.feed_qos())
         period = self.params["human_period_ticks"]
         n_last = self.n_ticks
         burst = self.params["human_burst_ticks"]
@@ -188,6 +200,9 @@ class ParticipantNode(Node):
 
         rows = self._burst_rows
         ports = self.HUMAN_PORTS
+        cmd_rows = self._command_rows = []  # per tick of the burst: (k, copies of the fed command ports)
+        cmd_ports = [p for p, _b in self._fed_commands]
+        feeding = self._feeding = [False]  # the feed has a subscriber (re-checked with the topics)
 
         def on_outputs(k, out):
             if k % check_ticks == 0:  # re-check for subscribers (and the recorder's feed)
@@ -195,8 +210,12 @@ class ParticipantNode(Node):
             if active[0] and (k % period == 0 or k == n_last):
                 if self._make_any:
                     self.publish_human(k, out)
-                if self._feed_burst:  # the feed's messages are built at the end of the burst
-                    rows.append([np.array(out[p], dtype=np.float64) for p in ports])
+                # the feed's messages are built at the end of the burst; the arrays are kept, not
+                # copied: a unit makes its outputs afresh every tick and nothing writes into them
+                if self._feed_burst:
+                    rows.append([out[p] for p in ports])
+            if cmd_ports and feeding[0]:  # every tick: the command topics are recorded in full
+                cmd_rows.append((k, [out[p] for p in cmd_ports]))
             if k % burst == burst - 1 or k == n_last:
                 self._publish_held()
 
@@ -236,8 +255,6 @@ class ParticipantNode(Node):
 
     def report_commands(self, final: bool = False) -> None:
         """Publish ``commands/<unit>`` on /sim/status when a count changed (<= every 0.5 s) or ``final``."""
-        import time
-
         if self._cmd_status is None:
             return
         now = time.monotonic()
@@ -245,6 +262,7 @@ class ParticipantNode(Node):
             return
         counts = self.command_counts()
         if not final and counts == self._cmd_counts:
+            self._cmd_last = now  # looked: the next look in 0.5 s
             return
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -275,12 +293,13 @@ class ParticipantNode(Node):
         the feed has a subscriber (the recorder). True when any of them is wanted."""
         always = self.params["human_topics"] == "always"
         feed = self._feed_pub is not None and self._feed_pub.get_subscription_count() > 0
+        self._feeding[0] = feed and bool(self._fed_commands)
         self._feed_burst = feed and bool(self.HUMAN_PORTS)
         for h in self._human:
             h.direct = always or h.pub.get_subscription_count() > 0
             h.feed = feed and not self._feed_burst
         self._make_any = any(h.direct or h.feed for h in self._human)
-        return self._make_any or self._feed_burst
+        return self._make_any or self._feed_burst or self._feeding[0]
 
     def _publish_held(self) -> None:
         """Publish the held human-facing messages of the burst, in order, and the burst's feed
@@ -293,6 +312,12 @@ class ParticipantNode(Node):
             outs = {p: np.stack([r[i] for r in self._burst_rows]) for i, p in enumerate(self.HUMAN_PORTS)}
             self._feed_pending.extend(self.feed_burst(outs))
             self._burst_rows.clear()
+        if self._command_rows:  # stamped like the lockstep messages: tick k at k * h
+            rows = self._command_rows
+            ns = np.array([k for k, _v in rows], dtype=np.int64) * self.h_ns
+            for i, (_port, block) in enumerate(self._fed_commands):
+                self._feed_pending.append(block.encode(ns, np.stack([v[i] for _k, v in rows])))
+            rows.clear()
         if self._feed_pending:
             self._feed_pub.publish(cdr.encode_feed(self._feed_pending))
             self._feed_pending.clear()
@@ -338,8 +363,10 @@ class ParticipantNode(Node):
         def ready() -> bool:
             nonlocal needs
             if needs is None:
-                # the recorder takes the human-facing messages from the feed when there is one
+                # the recorder takes the human-facing messages (and with feed_commands the command
+                # topics) from the feed when there is one
                 needs = [(p, 1) for p in ([self._feed_pub] if self._feed_pub is not None else self._human_pubs)]
+                fed = {port for port, _b in self._fed_commands}
                 ports = T.port_table(self.units)
                 for ot in T.output_topics(self.UNIT, self.units[self.UNIT].outputs):
                     if (self.UNIT, ot.ports[0][0]) not in T.COMMAND_PORTS:
@@ -349,7 +376,7 @@ class ParticipantNode(Node):
                                  if s.name in carried and ports[s.name] == ot
                                  and not (bus is not None and bus.is_local(u))}
                     pub = next(pb for names, pb in self.participant.output_publishers() if names[0] == ot.ports[0][0])
-                    needs.append((pub, len(consumers) + 1))
+                    needs.append((pub, len(consumers) + (0 if ot.ports[0][0] in fed else 1)))
             return all(p.get_subscription_count() >= n for p, n in needs)
 
         return ready
