@@ -323,6 +323,7 @@ class MountVehicleUnit(_Base):
         )
 
         self._slip_tyre = cfg.vehicle.tyre_model == "slip"
+        self._e_crank = tuple(float(v) for v in self.plant.mount.e_crank)
 
     def initial_state(self) -> UnitState:
         return UnitState(self.x0[30:NX].copy())
@@ -336,8 +337,11 @@ class MountVehicleUnit(_Base):
         dxm = np.zeros(N_MOUNT_STATES)
         mount_vehicle_deriv(xm, t_hs, m_h, f_s, mv.vp, mv.minv, mv.stiffness, mv.damping, mv.e_crank, mv.e_cyl,
                             mv.arm, np.zeros(6), dxm)
-        e = mv.e_crank
-        x_v, v_v = float(xm[12]), float(xm[13])
+        # the housing rotation about the crank axis e: the dot products as numpy's x @ e sums
+        # three terms (left to right), on Python floats
+        e0, e1, e2 = self._e_crank
+        q, dq = xm.tolist(), dxm.tolist()
+        x_v, v_v = q[12], q[13]
         if self._slip_tyre:  # the wheel's own states (docs/model.md, "Tyre")
             wheel = (xm[S_THW], xm[S_OMW], dxm[S_OMW])
         else:
@@ -352,7 +356,8 @@ class MountVehicleUnit(_Base):
         pt[0] = t
         pt[1:] = xm[:12]
         return {
-            "wheel_state": np.array([t, *wheel, xm[3:6] @ e, xm[9:12] @ e, dxm[9:12] @ e]),
+            "wheel_state": np.array([t, *wheel, q[3] * e0 + q[4] * e1 + q[5] * e2,
+                                     q[9] * e0 + q[10] * e1 + q[11] * e2, dq[9] * e0 + dq[10] * e1 + dq[11] * e2]),
             "vehicle_state": np.array([t, x_v, v_v, a_v, jerk, f_load, t_hs]),
             "mount_forces": mf,
             "mount_total": mt,
@@ -362,6 +367,16 @@ class MountVehicleUnit(_Base):
     def initial_outputs(self, state: UnitState):
         return self._outputs(0, state.x, self.out0[0], self.out0[8] if len(self.out0) > 8 else 0.0,
                              self.out0[2], self.out0[6], self.out0[1])
+
+    def warm_up(self, state: UnitState, inputs) -> None:
+        """Two steps on a copy: tick 0 only repeats the initial outputs, tick 1 is the first to
+        call the mount kernel (loading it after the grant of tick 0 held the run up ~25 ms)."""
+        import copy
+
+        work = copy.deepcopy(state)
+        inputs = {k: np.array(v, dtype=float) for k, v in inputs.items()}
+        self.step(work, inputs)
+        self.step(work, inputs)
 
     def step(self, state: UnitState, inputs):
         n = state.tick

@@ -37,6 +37,7 @@ def collect(handle, wall: float) -> dict:
         out["wall_time_s"] = summary.get("wall_time_s", wall)
         out["ticks_per_s"] = summary.get("ticks_per_s")
         out["overruns"] = summary.get("overruns")
+        out["overrun_ticks"] = summary.get("overrun_ticks")
         if summary.get("lateness_ms") is not None:
             out["lateness_ms"] = summary["lateness_ms"]
         t0 = summary.get("t0_monotonic")

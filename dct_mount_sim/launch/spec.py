@@ -41,7 +41,7 @@ RECORDER_NODE = "recorder"
 COMFORT_NODE = "comfort"
 COMFORT_MIN_RATE_HZ = 1000.0
 """The comfort node weights the acceleration live at this rate or faster (docs/metrics.md)."""
-HUMAN_BURST_RECORDING = 25
+HUMAN_BURST_RECORDING = 50
 """Default ``human_burst_ticks`` of a recorded launch (docs/lockstep.md, "The defaults, and why")."""
 SCHED_POLICIES = ("batch", "other")
 DEFAULT_SCHED = "batch"
@@ -525,11 +525,25 @@ def node_parameters(spec: LaunchSpec, run_dir: Path, recording_path: str | None,
         clock["start_delay_s"] = 0.2
         if spec.record_pace:
             clock["followers"] = [RECORDER_NODE] + clock.get("followers", [])
+            clock["follower_slack_ticks"] = follower_slack(spec)
         per_node[RECORDER_NODE] = {"topics": list(recorded_topics), "topic_types": list(recorded_topics.values()),
                                    **({"fed_topics": fed_topics} if fed_topics else {}),
                                    "output_dir": str(Path(recording_path).parent),
                                    "bag_name": Path(recording_path).name}
     return common, per_node
+
+
+FOLLOWER_SLACK_TICKS = 300
+"""How far ``/clock`` may run ahead of the recorder's progress in a recorded launch (at most)."""
+
+
+def follower_slack(spec: LaunchSpec) -> int:
+    """``follower_slack_ticks`` of a recorded launch: :data:`FOLLOWER_SLACK_TICKS`, less where the
+    recorder's feed history could not hold it. The participants then run up to ``lead_ticks`` plus
+    this ahead of the bag; half the feed's keep-last history (``FEED_QOS_DEPTH`` messages of
+    ``human_burst_ticks`` ticks) stays free, and the port topics keep 1000 ticks."""
+    room = T.FEED_QOS_DEPTH * spec.human_burst_ticks // 2 - spec.lead_ticks
+    return max(0, min(FOLLOWER_SLACK_TICKS, room, T.PORT_QOS_DEPTH // 2 - spec.lead_ticks))
 
 
 def recorded_topics(spec: LaunchSpec) -> dict:

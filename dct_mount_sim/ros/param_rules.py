@@ -53,7 +53,7 @@ def check_participant(v: dict) -> None:
 
 def check_clock(v: dict) -> None:
     """The parameters of ``sim_clock`` (``rtf``, ``status_period_s``, ``start_delay_s``, ``linger_s``,
-    ``gate_delay_s``)."""
+    ``gate_delay_s``, ``follower_slack_ticks``)."""
     if "rtf" in v and not v["rtf"] >= 0:
         raise ParamError(f"rtf: must be >= 0 (0 = free-running), got {v['rtf']}")
     if "status_period_s" in v and not v["status_period_s"] > 0:
@@ -64,3 +64,6 @@ def check_clock(v: dict) -> None:
         raise ParamError(f"linger_s: must be >= 0, got {v['linger_s']}")
     if "gate_delay_s" in v and not v["gate_delay_s"] >= 0:
         raise ParamError(f"gate_delay_s: must be >= 0, got {v['gate_delay_s']}")
+    if "follower_slack_ticks" in v and not 0 <= v["follower_slack_ticks"] <= T.PORT_QOS_DEPTH // 2:
+        raise ParamError(f"follower_slack_ticks: must be in 0..{T.PORT_QOS_DEPTH // 2}, "
+                         f"got {v['follower_slack_ticks']}")

@@ -196,3 +196,24 @@ def test_a_recorded_launch_feeds_the_recorder_its_nodes_human_topics(tmp_path):
     assert "feed_commands" not in off["shift_controller"]
     assert all(off[u]["human_topics"] == "always" and off[u]["recorder_feed"] is False
                for u in ("engine", "driveline", "mount_vehicle"))
+
+
+def test_the_recorder_may_lag_by_the_slack_its_histories_hold(tmp_path):
+    """A recorded launch lets /clock run follower_slack_ticks ahead of the recorder: 300 by
+    default, less where the feed's or the port topics' history would not hold lead + slack."""
+    from dct_mount_sim.ros import topics as T
+
+    def params(**kw):
+        spec = S.LaunchSpec(**{**{p.name: p.default for p in S.PARAMS}, "scenario": "start", **kw})
+        spec.validate()
+        return spec, S.node_parameters(spec, tmp_path, str(tmp_path / "bag"), S.recorded_topics(spec))[1]
+
+    spec, per_node = params(record=True)
+    assert per_node["sim_clock"]["follower_slack_ticks"] == S.FOLLOWER_SLACK_TICKS == 300
+    for burst, lead in ((1, 100), (2, 100), (50, 100), (50, 400), (25, 25)):
+        spec, per_node = params(record=True, human_burst_ticks=burst, lead_ticks=lead)
+        slack = per_node["sim_clock"]["follower_slack_ticks"]
+        assert 0 <= slack <= 300
+        assert lead + slack <= max(lead, T.FEED_QOS_DEPTH * burst // 2) and lead + slack <= max(lead, 500)
+    assert params(record=True, human_burst_ticks=1)[1]["sim_clock"]["follower_slack_ticks"] == 0
+    assert "follower_slack_ticks" not in params(record=False)[1]["sim_clock"]

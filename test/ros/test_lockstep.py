@@ -56,6 +56,9 @@ def test_rtf_pacing_reports_status(domain_id):
     r = h.result
     assert 0.0 < r["rtf"] <= 1.05  # never faster than asked (pacing), small rounding allowance
     assert r["overruns"] is not None
+    # where it fell behind: the first overrun deadlines, multiples of the /clock period
+    assert len(r["overrun_ticks"]) == min(r["overruns"], 10)
+    assert all(k % 25 == 0 or k == h.n_ticks for k in r["overrun_ticks"])
     assert_bit_identical(h.results_dir, dummy_reference(ov))
 
 

@@ -70,6 +70,7 @@ class SimClock(Agent, ClockReport):
     """
 
     ERROR_RANK = 0
+    OVERRUN_TICKS_KEPT = 10
     HEARTBEAT_S = 0.1
     SUSPEND_GAP_S = 2.0
     """A gap between two polls longer than this (wall s) = sim_clock itself was not running."""
@@ -80,7 +81,7 @@ class SimClock(Agent, ClockReport):
                  wait_for_subscribers=(), linger_s: float = 0.5, topic_names: dict | None = None,
                  summary_file: str = "", external=(), start_delay_s: float = 0.0, followers=(),
                  startup_timeout_s: float = DEFAULT_STARTUP_TIMEOUT_S, domain_gate: str = "",
-                 gate_delay_s: float | None = None):
+                 gate_delay_s: float | None = None, follower_slack_ticks: int = 0):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
@@ -103,6 +104,7 @@ class SimClock(Agent, ClockReport):
             self.ticks[f] = -1
             self.producers_of[f] = []
         self.progress_topic = {f: T.PROGRESS_TOPIC for f in self.followers}
+        self.follower_slack_ticks = int(follower_slack_ticks)
         self.external = [u for u in external if u in units]
         bad = [u for u in external if u not in units]
         if bad:
@@ -142,6 +144,8 @@ class SimClock(Agent, ClockReport):
         self.suspended_s = 0.0
         """Wall seconds sim_clock itself did not run (see :meth:`_suspended`)."""
         self.overruns = 0
+        self.overrun_ticks: list[int] = []
+        """The ticks of the first :attr:`OVERRUN_TICKS_KEPT` overrun deadlines (where they happen)."""
         self._overrun_checked = 0
         self._next_domain_check = 0.0
         self.lateness_s: list[float] = []
@@ -173,6 +177,18 @@ class SimClock(Agent, ClockReport):
     def completed(self) -> int:
         """Tick count all participants have reached (-1 until everyone published initial outputs)."""
         return min(self.ticks.values())
+
+    def grantable(self) -> int:
+        """The tick ``/clock`` may reach once the run started: what every participant has completed,
+        and no more than ``follower_slack_ticks`` beyond each follower (the recorder), so that a
+        follower's short pause does not hold the clock back; the end (``/clock = N``) still waits
+        for every follower (:meth:`completed`)."""
+        if not self.follower_slack_ticks or not self.followers:
+            return self.completed()
+        followers = min(self.ticks[f] for f in self.followers)
+        units = min(k for u, k in self.ticks.items() if u not in self.followers)
+        done = min(units, followers + self.follower_slack_ticks)
+        return min(done, self.n_ticks - 1) if followers < self.n_ticks else done
 
     def _publish_clock(self, k: int, now: float) -> None:
         self._clock_pub.publish(cdr.encode_clock(k * self.h_ns))
@@ -269,7 +285,7 @@ class SimClock(Agent, ClockReport):
             else:
                 deadlines.append(now + 0.05)
         if self.t0 is not None and self.t_end is None:
-            target = done
+            done = target = self.grantable()
             if self.rtf > 0.0:
                 paced = int(math.floor((now - self.t0) * self.rtf * NS / self.h_ns + 1e-9))
                 # overrun: a publication deadline passed before the participants got there
@@ -277,6 +293,8 @@ class SimClock(Agent, ClockReport):
                 while nxt <= min(paced, self.n_ticks):
                     if done < nxt:
                         self.overruns += 1
+                        if len(self.overrun_ticks) < self.OVERRUN_TICKS_KEPT:
+                            self.overrun_ticks.append(nxt)
                     self._overrun_checked = nxt
                     nxt += self.period
                 target = min(done, paced)

@@ -27,6 +27,7 @@ class ClockReport:
         return {"ticks": done, "ticks_total": self.n_ticks, "sim_time_s": done * self.h_ns / NS,
                 "wall_time_s": wall, "ticks_per_s": done / wall if wall > 0 else 0.0,
                 "rtf_target": self.rtf, "rtf_achieved": self.achieved_rtf(now), "overruns": self.overruns,
+                "overrun_ticks": list(self.overrun_ticks),
                 "error": self.error, "last_tick": dict(self.ticks), "suspended_s": self.suspended_s,
                 "t0_monotonic": self.t0, "startup_wait_s": None if self.t0 is None else self.t0 - self.t_created,
                 "lateness_ms": self.lateness_ms()}

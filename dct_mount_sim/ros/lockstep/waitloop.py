@@ -61,8 +61,15 @@ class LockstepLoop:
         for n in self.nodes:
             self.executor.add_node(n)
 
-    def _poll_all(self) -> float | None:
+    TAKE_WHILE_BUSY_S = 0.5e-3
+    """While the bus keeps the agents busy, messages that arrived by DDS (the grant, sim_clock's
+    progress reports, an outside node's inputs) are taken at least this often (wall s): without it
+    they waited until the local work ran out, and sim_clock saw the progress of its own process
+    only then (the first /clock deadlines of a paced run overran)."""
+
+    def _poll_all(self, take=None) -> float | None:
         bus = self.bus
+        last_take = time.monotonic()
         while True:
             if bus is not None:
                 bus.pending = bus.warmed_up = False
@@ -74,6 +81,11 @@ class LockstepLoop:
             if (bus is None or not bus.pending or self.stop.signum is not None
                     or any(a.error is not None for a in self.agents)):
                 return deadline
+            if take is not None:
+                now = time.monotonic()
+                if now - last_take >= self.TAKE_WHILE_BUSY_S:
+                    take.wait(0.0)
+                    last_take = now
 
     def _status(self):
         """None while running, else (exit code, error message or None)."""
@@ -111,20 +123,20 @@ class LockstepLoop:
     def _run_waitset(self):
         pairs = [pair for a in self.agents for pair in a.subscriptions]
         with TakeLoop(self.nodes[0].context, pairs) as take:
-            deadline = self._poll_all()
+            deadline = self._poll_all(take)
             next_housekeeping = time.monotonic() + self.HOUSEKEEPING_S
             while True:
                 st = self._status()
                 if st is not None:
                     return st
                 take.wait(self._timeout(deadline))
-                deadline = self._poll_all()
+                deadline = self._poll_all(take)
                 now = time.monotonic()
                 if now >= next_housekeeping:
                     next_housekeeping = now + self.HOUSEKEEPING_S
                     for _ in range(3):  # parameter services, TimeSource /clock, graph events
                         self.executor.spin_once(timeout_sec=0.0)
-                    deadline = self._poll_all()
+                    deadline = self._poll_all(take)
 
 
 class TakeLoop:

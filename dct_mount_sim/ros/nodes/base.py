@@ -74,6 +74,8 @@ CLOCK_PARAMS: dict[str, tuple[object, str]] = {
     "external": (Parameter.Type.STRING_ARRAY, "participants run by outside nodes (followed on their port topic)"),
     "start_delay_s": (0.0, "wall s between all participants (and subscribers) present and the grant of tick 0"),
     "followers": (Parameter.Type.STRING_ARRAY, "non-unit /sim/progress names to keep pace with (recorder)"),
+    "follower_slack_ticks": (0, "/clock may run this many ticks ahead of the slowest follower (the end waits for "
+                                "it): a recorder's short pause does not hold a paced run back"),
     "summary_file": ("", "write the run summary (ticks, wall time, achieved rtf, overruns) as JSON here"),
     "gate_delay_s": (L.GATE_DELAY_S, "wall s after its creation before sim_clock opens the domain gate "
                                      "(another node set's endpoints can take longer than the 0.5 s settle to be "

@@ -42,7 +42,8 @@ class SimClockNode(Node):
             status_period_s=p["status_period_s"], wait_for_subscribers=p["wait_for_subscribers"],
             linger_s=p["linger_s"], summary_file=p["summary_file"], external=p["external"],
             start_delay_s=p["start_delay_s"], followers=p["followers"], startup_timeout_s=p["startup_timeout_s"],
-            domain_gate=p["domain_gate"], gate_delay_s=p["gate_delay_s"])
+            domain_gate=p["domain_gate"], gate_delay_s=p["gate_delay_s"],
+            follower_slack_ticks=p["follower_slack_ticks"])
 
 
 def main(args=None) -> int:
