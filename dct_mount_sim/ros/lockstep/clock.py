@@ -246,10 +246,17 @@ class SimClock(Agent, ClockReport):
         print(f"sim_clock: warning: did not run for {gap:.1f} s (process stopped or starved); "
               f"resuming at tick {max(self.completed(), 0)}", file=sys.stderr, flush=True)
 
+    local = ()
+    """The participants of this process: their progress is read directly (what their
+    ``/sim/progress`` reports, without waiting for the loop to take the message)."""
+
     def poll(self, now: float) -> float | None:
         if self.finished or self.error is not None:
             return None
         self._suspended(now)
+        for p in self.local:
+            if p._started and p.next_tick > self.ticks[p.name]:
+                self.ticks[p.name] = p.next_tick
         done = self.completed()
         if done != self._last_min:
             self._last_min, self._last_change = done, now

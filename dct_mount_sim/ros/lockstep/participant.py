@@ -244,11 +244,17 @@ class Participant(Agent):
 
     def _on_clock(self, data: bytes):
         self._last_clock_wall = time.monotonic()
-        k = cdr.decode_stamp(data) // self.h_ns
+        self._grant(cdr.decode_stamp(data) // self.h_ns, self._last_clock_wall)
+
+    def _grant(self, k: int, now: float) -> None:
         if k > self.clock_tick:
             if self.clock_tick < 0:  # the first grant: timeout_s counts from here, not from the start-up
-                self._last_progress = self._last_clock_wall
+                self._last_progress = now
             self.clock_tick = k
+
+    local_clock = None
+    """The :class:`~.clock.SimClock` of this process, if it runs here: its grant is read directly
+    (the same ``/clock`` it publishes, without waiting for the loop to take the message)."""
 
     CLOCK_SILENT_S = 2.0
     """sim_clock publishes /clock at least every 0.1 s (heartbeat); this long without one =
@@ -377,6 +383,9 @@ class Participant(Agent):
                 return now + 0.02
             self.start()
         stepped = False
+        clock = self.local_clock
+        if clock is not None and clock.t0 is not None and clock.published_tick > self.clock_tick:
+            self._grant(clock.published_tick, now)
         # no tick before the first grant; then at most lead_ticks ahead of /clock
         limit = self.clock_tick + self.lead_ticks if self.clock_tick >= 0 else 0
         if self._initial is not None and self.clock_tick >= 0:

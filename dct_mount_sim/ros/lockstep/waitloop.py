@@ -61,7 +61,7 @@ class LockstepLoop:
         for n in self.nodes:
             self.executor.add_node(n)
 
-    TAKE_WHILE_BUSY_S = 0.5e-3
+    TAKE_WHILE_BUSY_S = 1e-3
     """While the bus keeps the agents busy, messages that arrived by DDS (the grant, sim_clock's
     progress reports, an outside node's inputs) are taken at least this often (wall s): without it
     they waited until the local work ran out, and sim_clock saw the progress of its own process

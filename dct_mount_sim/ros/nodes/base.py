@@ -467,6 +467,13 @@ def run_main(factories, args=None, what: str = "") -> int:
             print(f"error: {exc}", file=sys.stderr, flush=True)
             return L.EXIT_LOCKSTEP
         agents = [getattr(n, "participant", None) or n.clock for n in nodes]
+        # a sim_clock and participants in one process read each other's state directly as well
+        clocks = [a for a in agents if isinstance(a, L.SimClock)]
+        if clocks:
+            local = [a for a in agents if isinstance(a, L.Participant)]
+            clocks[0].local = local
+            for a in local:
+                a.local_clock = clocks[0]
         loop = L.LockstepLoop(nodes, agents, mode=nodes[0].params["loop"], stop=stop, bus=bus)
         code, error = loop.run()
         for n in nodes:
