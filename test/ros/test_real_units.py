@@ -85,11 +85,13 @@ def test_launch_cli_records_and_writes_json(domain_id, tmp_path):
 
 def test_human_bursts_record_the_same_messages(domain_id, tmp_path):
     """``human_burst_ticks`` 7 (not a divisor of the tick count): the bag holds, per human-facing
-    topic, the same CDR payloads in the same order as with bursts off; only log times may differ."""
+    topic and per command topic (in the feed as well), the same CDR payloads in the same order as
+    with bursts and the feed off; only log times may differ."""
     from dct_mount_sim.recording.bag_reader import BagReader
     from dct_mount_sim.ros import topics as T
 
     payloads = {}
+    commands = [topic for topic, _f, _n in T.COMMAND_PORTS.values()]
     # (human_burst_ticks, recorder_feed, record_pace): the feed (one message per burst and node)
     # against the recorder subscribing to every human-facing topic itself; the feed taken by the
     # recorder driver and by the plain recorder node
@@ -101,13 +103,13 @@ def test_human_bursts_record_the_same_messages(domain_id, tmp_path):
         assert h.result["recording_complete"] is True, h.result.get("recording_missing")
         with BagReader(h.recording_path) as bag:
             assert T.FEED_TOPIC not in bag.topics
-            human = [t.topic for t in T.HUMAN_TOPICS]
+            human = [t.topic for t in T.HUMAN_TOPICS] + commands
             got = {}
             for m in bag.messages(human, raw=True):
                 got.setdefault(m.topic, []).append(m.data)
         payloads[burst, feed, pace] = got
     ref = payloads[1, False, True]
-    assert set(ref) == {t.topic for t in T.HUMAN_TOPICS}
+    assert set(ref) == {t.topic for t in T.HUMAN_TOPICS} | set(commands)
     for topic, msgs in ref.items():
         assert len(msgs) == 52, topic  # 51 ticks (duration/H + 1) plus the initial outputs
         for case in ((7, True, True), (7, False, True), (7, True, False)):
