@@ -33,7 +33,8 @@ def _runner_reference(scenario: str, overrides) -> dict:
     return {u: {p: np.vstack(v) for p, v in ports.items()} for u, ports in rows.items()}
 
 
-@pytest.mark.parametrize("layout", [None, "per-node", "single"], ids=["default_layout", "per_node", "single_process"])
+@pytest.mark.parametrize("layout", [None, "per-node", "plant-clock-control"],
+                         ids=["default_layout", "per_node", "plant_clock_control"])
 def test_real_node_set_matches_runner(domain_id, layout):
     h = start("shift", overrides=OVERRIDES, record=False, domain_id=domain_id, layout=layout,
               keep_run_dir=True, timeout_s=60.0)
