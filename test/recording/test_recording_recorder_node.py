@@ -335,13 +335,16 @@ def test_driver_reports_progress_while_clock_repeats_keep_waking_it(ros_context,
         stamp_ns = 50_000_000  # tick 50 of 1 ms; nothing is ever published on the followed topic
         w = WrenchStamped()
         w.header.stamp.sec, w.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        w_pub.publish(w)
-        deadline = time.monotonic() + 5.0
-        next_clock = time.monotonic()
+        deadline = time.monotonic() + 10.0
+        next_clock = next_wrench = time.monotonic()
         while max(reported) < stamp_ns and time.monotonic() < deadline:
-            if time.monotonic() >= next_clock:  # a stalled run's /clock repeats, faster than 0.1 s
+            now = time.monotonic()
+            if now >= next_clock:  # a stalled run's /clock repeats, faster than 0.1 s
                 clock_pub.publish(clock_msg(0))
                 next_clock += 0.03
+            if now >= next_wrench:  # the same message again every 0.25 s (> QUIET_S): a copy sent
+                w_pub.publish(w)    # before the recorder's reader had matched is not lost
+                next_wrench += 0.25
             ex.spin_once(timeout_sec=0.005)
         assert max(reported) >= stamp_ns, f"progress stayed at {max(reported)} ns"
     finally:
