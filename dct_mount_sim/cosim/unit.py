@@ -135,13 +135,19 @@ class Unit:
     def warm_up(self, state: UnitState, inputs: dict[str, np.ndarray]) -> None:
         """Load (or compile) everything the first :meth:`step` needs, leaving ``state`` unchanged.
 
-        The default steps a deep copy of ``state`` once and discards the result, so the numba
-        kernels are loaded from the cache (or compiled on a cold one) before the run's clock
-        starts: the ROS participants call it before they report ready.
+        The default steps a deep copy of ``state`` :attr:`WARM_UP_STEPS` times and discards the
+        result, so the numba kernels are loaded from the cache (or compiled on a cold one) before
+        the run's clock starts: the ROS participants call it before they report ready.
         """
         import copy
 
-        self.step(copy.deepcopy(state), {k: np.array(v, dtype=float) for k, v in inputs.items()})
+        work = copy.deepcopy(state)
+        inputs = {k: np.array(v, dtype=float) for k, v in inputs.items()}
+        for _ in range(self.WARM_UP_STEPS):
+            self.step(work, inputs)
+
+    WARM_UP_STEPS = 1
+    """Steps of :meth:`warm_up`: enough for the first real step to call every kernel."""
 
     # helpers -----------------------------------------------------------------------------
     def check_inputs(self, inputs: dict[str, np.ndarray]) -> None:

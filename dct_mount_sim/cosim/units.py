@@ -188,7 +188,8 @@ class DrivelineUnit(_Base):
         self._wheel_port = self.inputs[3]
         fields = [self._wheel_port.index(f) for f in
                   ("t", "angle", "speed", "accel", "housing_angle", "housing_rate", "housing_accel")]
-        self._wheel_fields = None if fields == list(range(7)) else np.array(fields)  # the kernel's order
+        if fields != list(range(7)):  # the port is handed to the frame kernel as it is
+            raise ValueError(f"wheel_state: fields at {fields}, the frame kernel reads them at 0..6")
         self._moment_slice = self.outputs[1].slice("housing_moment")
         self._no_wave = np.zeros(4 * self.n_w)
         dp = self.plant.driveline.dp
@@ -294,7 +295,7 @@ class DrivelineUnit(_Base):
         if hist is None:  # count, then r at t_(n-3) and t_(n-2): the parabola of the frame term
             hist = state.discrete["frame_rest"] = np.zeros(3)
         out = np.empty(9)
-        wheel_relative(wi if self._wheel_fields is None else wi[self._wheel_fields], self.t(n), self.h_comm_s,
+        wheel_relative(wi, self.t(n), self.h_comm_s,
                        self._no_wave if last is None else last, last is not None, self._moment_slice.start,
                        self.n_w, self.g_housing, hist, out)
         return out
@@ -368,15 +369,9 @@ class MountVehicleUnit(_Base):
         return self._outputs(0, state.x, self.out0[0], self.out0[8] if len(self.out0) > 8 else 0.0,
                              self.out0[2], self.out0[6], self.out0[1])
 
-    def warm_up(self, state: UnitState, inputs) -> None:
-        """Two steps on a copy: tick 0 only repeats the initial outputs, tick 1 is the first to
-        call the mount kernel (loading it after the grant of tick 0 held the run up ~25 ms)."""
-        import copy
-
-        work = copy.deepcopy(state)
-        inputs = {k: np.array(v, dtype=float) for k, v in inputs.items()}
-        self.step(work, inputs)
-        self.step(work, inputs)
+    WARM_UP_STEPS = 2
+    """Tick 0 only repeats the initial outputs; tick 1 is the first to call the mount kernel
+    (loading it after the grant of tick 0 held the run up ~25 ms)."""
 
     def step(self, state: UnitState, inputs):
         n = state.tick

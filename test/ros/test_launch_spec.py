@@ -156,6 +156,13 @@ def test_the_launcher_rejects_a_node_value_with_the_nodes_own_message(name, bad)
     assert str(launch_error.value) == str(node_error.value)
 
 
+def _node_parameters(tmp_path, **kw):
+    """``(spec, per-node parameters)`` of a validated start launch with the options ``kw``."""
+    spec = S.LaunchSpec(**{**{p.name: p.default for p in S.PARAMS}, "scenario": "start", **kw})
+    spec.validate()
+    return spec, S.node_parameters(spec, tmp_path, str(tmp_path / "bag"), S.recorded_topics(spec))[1]
+
+
 def test_a_recorded_launch_feeds_the_recorder_its_nodes_human_topics(tmp_path):
     """Recording: the recorder takes the human-facing topics of the nodes the launcher starts, and
     the command topics of its controller, from the feed (tick 0 waits for the feed's subscriber,
@@ -165,10 +172,7 @@ def test_a_recorded_launch_feeds_the_recorder_its_nodes_human_topics(tmp_path):
     from dct_mount_sim.ros import topics as T
 
     def params(**kw):
-        spec = S.LaunchSpec(**{**{p.name: p.default for p in S.PARAMS}, "scenario": "start", **kw})
-        spec.validate()
-        recorded = S.recorded_topics(spec)
-        return S.node_parameters(spec, tmp_path, str(tmp_path / "bag"), recorded)[1]
+        return _node_parameters(tmp_path, **kw)[1]
 
     human = {h.topic for h in T.HUMAN_TOPICS}
     commands = {topic for topic, _f, _n in T.COMMAND_PORTS.values()}
@@ -204,9 +208,7 @@ def test_the_recorder_may_lag_by_the_slack_its_histories_hold(tmp_path):
     from dct_mount_sim.ros import topics as T
 
     def params(**kw):
-        spec = S.LaunchSpec(**{**{p.name: p.default for p in S.PARAMS}, "scenario": "start", **kw})
-        spec.validate()
-        return spec, S.node_parameters(spec, tmp_path, str(tmp_path / "bag"), S.recorded_topics(spec))[1]
+        return _node_parameters(tmp_path, **kw)
 
     spec, per_node = params(record=True)
     assert per_node["sim_clock"]["follower_slack_ticks"] == S.FOLLOWER_SLACK_TICKS == 300
