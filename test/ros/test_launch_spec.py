@@ -219,3 +219,14 @@ def test_the_recorder_may_lag_by_the_slack_its_histories_hold(tmp_path):
         assert lead + slack <= max(lead, T.FEED_QOS_DEPTH * burst // 2) and lead + slack <= max(lead, 500)
     assert params(record=True, human_burst_ticks=1)[1]["sim_clock"]["follower_slack_ticks"] == 0
     assert "follower_slack_ticks" not in params(record=False)[1]["sim_clock"]
+
+
+def test_follower_slack_outside_its_range_is_refused():
+    """sim_clock's follower_slack_ticks: 0..500 (half the port topics' history), else one line."""
+    from dct_mount_sim.ros.param_rules import ParamError, check_clock
+
+    check_clock({"follower_slack_ticks": 0})
+    check_clock({"follower_slack_ticks": 500})
+    for bad in (-1, 501):
+        with pytest.raises(ParamError, match=rf"^follower_slack_ticks: must be in 0\.\.500, got {bad}$"):
+            check_clock({"follower_slack_ticks": bad})
