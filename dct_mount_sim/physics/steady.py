@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..params import Config
 from .dmf import dmf_spring_torque
@@ -19,6 +18,7 @@ from .driveline import N_MODE, DrivelineData
 from .engine import mean_torque, pack_engine
 from .gears import G_A0, G_GAMMA, G_KMEAN, G_R1, G_R2, G_Z, gear_slot, mesh_stiffness
 from .mounts import assemble, crank_axis_vector
+from .roots import bracketed_root
 from .vehicle import N_MOUNT_STATES, S_KAPPA, S_OMW, road_load
 
 RPM = math.pi / 30.0
@@ -60,7 +60,7 @@ def throttle_for_torque(cfg: Config, torque_n_m: float, speed_rad_s: float) -> f
         return 0.0
     if f(1.0) <= 0.0:
         return 1.0
-    return float(brentq(f, 0.0, 1.0, xtol=1e-12))
+    return bracketed_root(f, 0.0, 1.0, "throttle for the mean torque")
 
 
 def _dmf_inverse(torque, dd: DrivelineData):
@@ -69,8 +69,8 @@ def _dmf_inverse(torque, dd: DrivelineData):
     hi = 1.0
     while abs(dmf_spring_torque(math.copysign(hi, torque), dd.stage_angles, dd.stage_stiffness)) < abs(torque):
         hi *= 2.0
-    return brentq(lambda x: dmf_spring_torque(x, dd.stage_angles, dd.stage_stiffness) - torque,
-                  -hi, hi, xtol=1e-14)
+    return bracketed_root(lambda x: dmf_spring_torque(x, dd.stage_angles, dd.stage_stiffness) - torque,
+                          -hi, hi, "dual-mass flywheel twist")
 
 
 def _mesh_twist(force, row, theta_driver_guess):
