@@ -70,6 +70,17 @@ class CosimError(RuntimeError):
     """A unit's state went non-finite; the message names the time and the unit."""
 
 
+def _stamped(t: float, values: np.ndarray, more: np.ndarray | None = None) -> np.ndarray:
+    """``[t, *values, *more]`` as one new float array (a port vector: time first); 1-D parts."""
+    n = len(values)
+    out = np.empty(1 + n + (0 if more is None else len(more)))
+    out[0] = t
+    out[1:1 + n] = values
+    if more is not None:
+        out[1 + n:] = more
+    return out
+
+
 def _initial_coupling(plant: Plant, init):
     """Values of the coupling signals at t = 0 from the shared initial state (one full RHS)."""
     x = np.concatenate([init.theta, init.omega, init.xm])
@@ -212,12 +223,8 @@ class DrivelineUnit(_Base):
                            w_drum - w_1, t_c[0], mode[M_LOCK1], cap[0], fn[0],
                            w_drum - w_2, t_c[1], mode[M_LOCK2], cap[1], fn[1], w_drum])
         gears = np.array([t_end, ODD_GEARS[slots[0]], EVEN_GEARS[slots[1]]], dtype=float)
-        joints = np.empty(46)
-        joints[0] = t_end
-        joints[1:31] = x[:30]
-        joints[31:46] = alpha
         return {"crank_state": np.array([t_end, x[0], x[15], alpha[0]]), "reaction_waveform": wave,
-                "joint_states": joints, "clutch_states": clutch, "gear_state": gears}
+                "joint_states": _stamped(t_end, x[:30], alpha), "clutch_states": clutch, "gear_state": gears}
 
     def initial_outputs(self, state: UnitState):
         state.discrete["alpha"] = self.dx0[15:30].copy()
@@ -347,22 +354,13 @@ class MountVehicleUnit(_Base):
             wheel = (xm[S_THW], xm[S_OMW], dxm[S_OMW])
         else:
             wheel = (x_v / rw, v_v / rw, a_v / rw)
-        mf = np.empty(10)
-        mf[0] = t
-        mf[1:] = forces.ravel()
-        mt = np.empty(7)
-        mt[0] = t
-        mt[1:] = total
-        pt = np.empty(13)
-        pt[0] = t
-        pt[1:] = xm[:12]
         return {
             "wheel_state": np.array([t, *wheel, q[3] * e0 + q[4] * e1 + q[5] * e2,
                                      q[9] * e0 + q[10] * e1 + q[11] * e2, dq[9] * e0 + dq[10] * e1 + dq[11] * e2]),
             "vehicle_state": np.array([t, x_v, v_v, a_v, jerk, f_load, t_hs]),
-            "mount_forces": mf,
-            "mount_total": mt,
-            "powertrain_state": pt,
+            "mount_forces": _stamped(t, forces.ravel()),
+            "mount_total": _stamped(t, total),
+            "powertrain_state": _stamped(t, xm[:12]),
         }
 
     def initial_outputs(self, state: UnitState):

@@ -255,7 +255,7 @@ class SimClock(Agent, ClockReport):
             return None
         self._suspended(now)
         for p in self.local:
-            if p._started and p.next_tick > self.ticks[p.name]:
+            if p.started and p.next_tick > self.ticks[p.name]:
                 self.ticks[p.name] = p.next_tick
         done = self.completed()
         if done != self._last_min:

@@ -92,13 +92,12 @@ class Participant(Agent):
         self._in_next = [0] * len(in_topics)
         self._gap_since: list[float | None] = [None] * len(in_topics)
         self._in_info = []  # (topic name, OutputTopic)
-        # per input port: (port name, topic index, offset, size)
-        self._in_slices = []
+        # per input port: (port name, topic index, start, end of its slice of the topic's vector)
+        self._in_views = []
         for spec in self._in_specs:
             ot = table[spec.name]
             off, size = next((o, z) for p, o, z in ot.ports if p == spec.name)
-            self._in_slices.append((spec.name, in_topics.index(ot), off, size))
-        self._in_views = [(name, ti, off, off + size) for name, ti, off, size in self._in_slices]
+            self._in_views.append((spec.name, in_topics.index(ot), off, off + size))
         qos = T.port_qos()
         self.bus = bus
         self.local_inputs: list[str] = []
@@ -155,7 +154,8 @@ class Participant(Agent):
         self._prepared_at = 0.0
         self.next_tick = 0
         self._last_progress = time.monotonic()
-        self._started = False
+        self.started = False
+        """True once the initial outputs (stamp 0) are out: from then on ``next_tick`` is progress."""
         self._created = time.monotonic()
         self._stall_reported = -1
         self._last_clock_wall: float | None = None
@@ -299,7 +299,7 @@ class Participant(Agent):
             self._publish(0, out)
         finally:
             self.on_outputs = on_outputs
-        self._started = True
+        self.started = True
         self._last_progress = time.monotonic()
 
     def _publish(self, k: int, out: dict) -> None:
@@ -364,7 +364,7 @@ class Participant(Agent):
             self._next_exclusive_check = now + EXCLUSIVE_CHECK_S
             if self.check_exclusive(now):
                 return None
-        if not self._started:
+        if not self.started:
             if self.warm_up_s is None:
                 if self.bus is not None:
                     if self.bus.warmed_up:  # one warm-up per pass of the loop: the others get their turn

@@ -177,6 +177,7 @@ class ParticipantNode(Node):
         self._burst_rows = []  # per tick of the burst: copies of the HUMAN_PORTS outputs (feed_burst)
         self._make_any = False  # publish_human has a destination (a topic published, a per-message feed)
         self._feed_burst = False  # the feed is on and this node builds it per burst (feed_burst)
+        self._feeding_commands = False  # the feed is on and carries this node's command topics
         mode = self.params["human_topics"]
         # the command topics of this node that go into the feed: (port, FeedBlock); the
         # recorder takes them from there instead of subscribing (``feed_commands``)
@@ -202,9 +203,8 @@ class ParticipantNode(Node):
 
         rows = self._burst_rows
         ports = self.HUMAN_PORTS
-        cmd_rows = self._command_rows = []  # per tick of the burst: (k, copies of the fed command ports)
+        cmd_rows = self._command_rows = []  # per tick of the burst: (k, the fed command ports' arrays)
         cmd_ports = [p for p, _b in self._fed_commands]
-        feeding = self._feeding = [False]  # the feed has a subscriber (re-checked with the topics)
 
         def on_outputs(k, out):
             if k % check_ticks == 0:  # re-check for subscribers (and the recorder's feed)
@@ -216,7 +216,7 @@ class ParticipantNode(Node):
                 # copied: a unit makes its outputs afresh every tick and nothing writes into them
                 if self._feed_burst:
                     rows.append([out[p] for p in ports])
-            if cmd_ports and feeding[0]:  # every tick: the command topics are recorded in full
+            if self._feeding_commands:  # every tick: the command topics are recorded in full
                 cmd_rows.append((k, [out[p] for p in cmd_ports]))
             if k % burst == burst - 1 or k == n_last:
                 self._publish_held()
@@ -295,13 +295,13 @@ class ParticipantNode(Node):
         the feed has a subscriber (the recorder). True when any of them is wanted."""
         always = self.params["human_topics"] == "always"
         feed = self._feed_pub is not None and self._feed_pub.get_subscription_count() > 0
-        self._feeding[0] = feed and bool(self._fed_commands)
+        self._feeding_commands = feed and bool(self._fed_commands)
         self._feed_burst = feed and bool(self.HUMAN_PORTS)
         for h in self._human:
             h.direct = always or h.pub.get_subscription_count() > 0
             h.feed = feed and not self._feed_burst
         self._make_any = any(h.direct or h.feed for h in self._human)
-        return self._make_any or self._feed_burst or self._feeding[0]
+        return self._make_any or self._feed_burst or self._feeding_commands
 
     def _publish_held(self) -> None:
         """Publish the held human-facing messages of the burst, in order, and the burst's feed
