@@ -39,7 +39,7 @@ from .constants import NS
 from .ros import cdr
 from .ros import topics as T
 from .ros.backend import DEFAULT_BACKEND, BackendError, get_backend, h_ns, load, n_ticks
-from .ros.lockstep import EXIT_LOCKSTEP, EXIT_OK, EXIT_UNIT, publisher_nodes
+from .ros.lockstep import EXIT_LOCKSTEP, EXIT_OK, EXIT_UNIT, domain_port_note, publisher_nodes
 
 
 class ClientError(RuntimeError):
@@ -260,9 +260,10 @@ class Controller:
                 if ready:
                     break
                 if time.monotonic() - t0 > self.startup_timeout_s:
+                    note = domain_port_note(node.context.get_domain_id())
                     self._fail(f"{self.unit}: the node set did not appear within {self.startup_timeout_s:g} s "
                                f"(no sim_clock or no subscriber on {', '.join(ot.topic for ot in self._out_topics)};"
-                               f" same ROS_DOMAIN_ID?)")
+                               f" same ROS_DOMAIN_ID?" + (f" {note}" if note else "") + ")")
                     break
             # 2. stamp 0, then one step per tick
             n = 0

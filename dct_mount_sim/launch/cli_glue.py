@@ -12,6 +12,7 @@ import json
 import signal
 import sys
 
+from ..ros.lockstep.graph import domain_port_note
 from . import spec as S
 from .launcher import EXIT_CONFIG, LaunchError, format_metrics, process_start_monotonic, start
 
@@ -46,6 +47,9 @@ def run_launch(args: argparse.Namespace) -> int:
         print(f"launch: scenario {args.scenario}, {mode}, ROS_DOMAIN_ID={handle.domain_id}, "
               f"rtf {args.rtf:g}" + (f", recording to {handle.recording_path}" if handle.recording_path else ""),
               flush=True)
+        note = domain_port_note(handle.domain_id)
+        if note:
+            print(f"launch: note: {note}", flush=True)
         if handle.without:  # tick 0 waits for them: say so, the launch would look idle otherwise
             print(f"launch: tick 0 waits for the outside participant(s) {', '.join(handle.without)} "
                   f"(start them now; at most {spec.startup_timeout_s:g} s)", flush=True)

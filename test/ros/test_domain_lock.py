@@ -93,3 +93,34 @@ def test_cli_refuses_a_taken_domain_with_one_line_and_exit_1(lock_dir, tmp_path)
     assert "Traceback" not in proc.stderr
     assert not list(tmp_path.glob("bags*")), "a refused launch wrote no bag"
     assert not list(run_tmp.iterdir()), "a refused launch made no run folder (nothing was started)"
+
+
+def test_a_domain_above_101_comes_with_the_port_note():
+    """Domains 0..101 keep their DDS ports below Linux's ephemeral range; above it the launcher,
+    sim_clock's start-up error and the client's say why discovery may fail."""
+    from dct_mount_sim.ros.lockstep import SimClock, domain_port_note
+    from dct_mount_sim.ros.lockstep.graph import SAFE_DOMAIN_MAX
+
+    assert SAFE_DOMAIN_MAX == 101
+    # port base 7400 + 250 d; participant i uses up to base + 11 + 2 i: 0..101 stay below 32768
+    assert 7400 + 250 * 101 + 11 + 2 * 50 < 32768 <= 7400 + 250 * 102
+    assert domain_port_note(0) == domain_port_note(101) == ""
+    for d in (102, 193, 232):
+        note = domain_port_note(d)
+        assert note.startswith(f"ROS_DOMAIN_ID {d} is above 101: ") and note.endswith("0..101 are safe")
+
+    class FakeContext:
+        def get_domain_id(self):
+            return 193
+
+    class FakeNode:
+        context = FakeContext()
+
+        def get_publishers_info_by_topic(self, topic):
+            return []
+
+    clock = SimClock.__new__(SimClock)  # only the diagnosis: no node set
+    clock.node, clock.external, clock.progress_topic = FakeNode(), ["shift_controller"], {
+        "shift_controller": "/dct/clutch_command"}
+    why = clock._why_missing("shift_controller")
+    assert "no publisher of it discovered" in why and domain_port_note(193) in why

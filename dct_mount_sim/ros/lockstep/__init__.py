@@ -50,6 +50,7 @@ from .graph import (
     GATE_DELAY_S,
     UNKNOWN_NODE,
     check_unowned,
+    domain_port_note,
     publisher_nodes,
     settle_discovery,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "GATE_DELAY_S",
     "EXIT_OK", "EXIT_UNIT", "UNKNOWN_NODE", "DomainConflict", "LocalBus", "LockstepError", "LockstepLoop",
     "Participant",
-    "SimClock", "StopRequest", "check_unowned", "clock_type", "progress_topic_of", "publisher_nodes",
+    "SimClock", "StopRequest", "check_unowned", "clock_type", "domain_port_note", "progress_topic_of",
+    "publisher_nodes",
     "set_stamp", "settle_discovery", "stamp_ns", "tick0_inputs", "warm_up_units",
 ]

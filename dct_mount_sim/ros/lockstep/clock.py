@@ -14,7 +14,7 @@ from .. import cdr
 from .. import topics as T
 from .agent import Agent
 from .errors import DomainConflict, LockstepError
-from .graph import EXCLUSIVE_CHECK_S, GATE_DELAY_S, publisher_nodes, settle_discovery
+from .graph import EXCLUSIVE_CHECK_S, GATE_DELAY_S, domain_port_note, publisher_nodes, settle_discovery
 from .messages import clock_type
 from .startup import DEFAULT_STARTUP_TIMEOUT_S
 from .status import ClockReport
@@ -223,8 +223,9 @@ class SimClock(Agent, ClockReport):
         except Exception:  # noqa: BLE001 - a diagnostic only
             return f"no message on {topic}"
         if not pubs:
+            note = domain_port_note(self.node.context.get_domain_id())
             return (f"no message on {topic}, and no publisher of it discovered: same ROS_DOMAIN_ID and "
-                    "discovery range?")
+                    "discovery range?" + (f" ({note})" if note else ""))
         return (f"no message on {topic} although node {', '.join(repr(p) for p in pubs)} publishes it: "
                 "its first message must be stamped 0, reliable and transient-local")
 

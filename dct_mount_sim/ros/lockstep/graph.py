@@ -26,6 +26,19 @@ def publisher_nodes(node, topic: str) -> list[str]:
     return sorted(out)
 
 
+SAFE_DOMAIN_MAX = 101
+"""The highest ROS_DOMAIN_ID whose DDS ports (7400 + 250 per domain, and up) stay below Linux's
+default ephemeral port range, 32768-60999 (docs/users.md, "Network exposure")."""
+
+
+def domain_port_note(domain_id: int) -> str:
+    """Why discovery on ``domain_id`` may fail now and then ("" for 0..:data:`SAFE_DOMAIN_MAX`)."""
+    if int(domain_id) <= SAFE_DOMAIN_MAX:
+        return ""
+    return (f"ROS_DOMAIN_ID {domain_id} is above {SAFE_DOMAIN_MAX}: its DDS ports lie in Linux's ephemeral port "
+            f"range, where another program's socket can hold one and discovery fail; 0..{SAFE_DOMAIN_MAX} are safe")
+
+
 DISCOVERY_SETTLE_S = 0.5
 """A node looks for other publishers of its outputs no earlier than this many wall seconds after it
 was created (``node._created_monotonic``), so that discovery of an earlier node set has happened."""
