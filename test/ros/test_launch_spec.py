@@ -230,3 +230,10 @@ def test_follower_slack_outside_its_range_is_refused():
     for bad in (-1, 501):
         with pytest.raises(ParamError, match=rf"^follower_slack_ticks: must be in 0\.\.500, got {bad}$"):
             check_clock({"follower_slack_ticks": bad})
+
+
+@pytest.mark.parametrize("bad", [-1, 233])
+def test_a_domain_outside_the_dds_range_is_one_line(bad):
+    spec = S.LaunchSpec("dummy", backend=TESTING, domain_id=bad)
+    with pytest.raises(S.LaunchError, match=rf"^domain_id: must be in 0\.\.232, got {bad}$"):
+        spec.validate()
